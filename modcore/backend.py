@@ -1,0 +1,149 @@
+"""The backend interface: a solver that takes a neutral MIQP model and returns a solution.
+
+A backend declares what it can take as :class:`Capabilities` (data, checked by
+:func:`check_capabilities` before dispatch) and returns a
+:class:`BackendResult` with its own status, incumbent, bound and gap.  The
+planner never trusts that status alone: it re-checks every incumbent.
+"""
+
+from __future__ import annotations
+
+import abc
+import enum
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from modcore.errors import CapabilityError
+from modcore.model import MIQPModel
+from modcore.options import Configurable
+
+
+class Status(str, enum.Enum):
+    """Outcome of a solve (spec section 3)."""
+
+    OPTIMAL = "optimal"
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    NO_SOLUTION = "no_solution"
+    ERROR = "error"
+
+    @property
+    def has_solution(self) -> bool:
+        """True for optimal and feasible."""
+        return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a backend accepts and how exact it is.
+
+    Attributes
+    ----------
+    binary
+        Takes binary variables.
+    quadratic_objective
+        Takes a non-zero ``P``.
+    warm_start
+        Uses a starting solution (MIP start).
+    exact
+        Solves the model as given; False for a discretised approximation.
+    indicator
+        Takes indicator constraints (for encodings that need them).
+    tolerance
+        Relative objective tolerance it promises against the true optimum.
+    """
+
+    binary: bool = True
+    quadratic_objective: bool = True
+    warm_start: bool = False
+    exact: bool = True
+    indicator: bool = False
+    tolerance: float = 1e-4
+
+    def features(self) -> frozenset[str]:
+        """Names of the supported features, as encodings' ``requires`` name them."""
+        return frozenset(
+            name for name in ("binary", "quadratic_objective", "warm_start", "indicator") if getattr(self, name)
+        )
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """Options every backend honours; ``None`` means the solver's default."""
+
+    time_limit: float | None = None
+    mip_gap: float | None = None
+    threads: int | None = None
+    seed: int | None = None
+    verbose: bool = False
+    warm_start: np.ndarray | None = None
+
+
+@dataclass
+class BackendResult:
+    """What a backend found.
+
+    ``x`` is the incumbent (None without one), ``objective`` its value as the
+    backend saw it, ``best_bound`` the proven lower bound, ``gap`` the relative
+    gap ``(objective - bound) / |objective|``.
+    """
+
+    status: Status
+    x: np.ndarray | None = None
+    objective: float | None = None
+    best_bound: float | None = None
+    gap: float | None = None
+    wall_seconds: float = 0.0
+    message: str = ""
+    nodes: int | None = None
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+class Backend(Configurable, abc.ABC):
+    """Base class of backend plugins.
+
+    Subclasses set ``name``, ``capabilities``, ``requires_modules`` (the
+    modules that must be importable; checked without importing them) and
+    implement :meth:`solve`.  Backend-specific options are ``option_defaults``.
+    """
+
+    description: ClassVar[str] = ""
+    capabilities: ClassVar[Capabilities]
+    requires_modules: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def kind(cls) -> str:
+        return "backend"
+
+    @abc.abstractmethod
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        """Solve ``model``; never raise for an infeasible or unfinished solve."""
+
+
+def relative_gap(objective: float | None, bound: float | None) -> float | None:
+    """``(objective - bound) / max(|objective|, 1e-9)``, None when either is unknown."""
+    if objective is None or bound is None or not np.isfinite(objective) or not np.isfinite(bound):
+        return None
+    return max(0.0, (objective - bound) / max(abs(objective), 1e-9))
+
+
+def check_capabilities(
+    backend: type[Backend] | Backend, model: MIQPModel, options: SolveOptions, needs: frozenset[str] = frozenset()
+) -> None:
+    """Refuse, with a clear message, a model or option the backend cannot take."""
+    caps = backend.capabilities
+    wanted: list[str] = []
+    if model.n_binaries and not caps.binary:
+        wanted.append(f"binary variables ({model.n_binaries} in this model)")
+    if model.has_quadratic_objective and not caps.quadratic_objective:
+        wanted.append("a quadratic objective")
+    if options.warm_start is not None and not caps.warm_start:
+        wanted.append("a warm start")
+    for feature in sorted(needs - caps.features()):
+        wanted.append(f"{feature.replace('_', ' ')} (needed by the encoding)")
+    if wanted:
+        raise CapabilityError(
+            f"backend {backend.name!r} cannot take {', '.join(wanted)}; choose a backend that declares it"
+        )

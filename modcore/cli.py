@@ -1,0 +1,242 @@
+"""The ``modcore`` command line: solve, verify, plot, plugins.
+
+Exit codes: 0 a solution (optimal or feasible) or a passed check, 1 no
+solution (infeasible, none in time, rejected) or a failed check, 2 bad input
+or an unknown plugin.  Bad input never reaches the user as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from modcore.config import SolveConfig, load_config
+from modcore.errors import ModcoreError
+
+EXIT_SOLVED, EXIT_NO_SOLUTION, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad flag in one line and exits 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"modcore: error: {message} (see 'modcore {self.prog.split()[-1]} --help')\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def _integer(minimum: int):  # type: ignore[no-untyped-def]
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = _Parser(prog="modcore", description="Minimum Obstacle Displacement planning.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    solve = sub.add_parser("solve", help="solve a scene and verify the answer")
+    solve.add_argument("scene", help="scene TOML file")
+    solve.add_argument("--backend", help="MIQP backend plugin (default scip)")
+    solve.add_argument("--encoding", help="collision-encoding plugin (default bigm)")
+    solve.add_argument("--slicing", help="horizon-slicing plugin (default uniform)")
+    solve.add_argument("--slices", type=_integer(1), help="number of slices m (default 1: exact)")
+    solve.add_argument("--time-limit", type=_positive_float, help="time limit in seconds")
+    solve.add_argument("--mip-gap", type=_nonnegative_float, help="relative gap at which to stop")
+    solve.add_argument("--threads", type=_integer(1), help="solver threads")
+    solve.add_argument("--seed", type=_integer(0), help="solver random seed")
+    solve.add_argument("--config", help="config TOML naming backend, encoding, slicing and options")
+    solve.add_argument("--json", help="write the result JSON here")
+    solve.add_argument("--plot", help="write a PNG figure here")
+    solve.add_argument("--verbose", action="store_true", default=None, help="show the solver's log")
+    solve.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+    verify = sub.add_parser("verify", help="re-check a result file against its scene")
+    verify.add_argument("scene", help="scene TOML file")
+    verify.add_argument("result", help="result JSON file")
+    verify.add_argument("--quiet", action="store_true", help="print nothing but the verdict's exit code")
+
+    plot = sub.add_parser("plot", help="draw a result file as a PNG")
+    plot.add_argument("scene", help="scene TOML file")
+    plot.add_argument("result", help="result JSON file")
+    plot.add_argument("output", help="PNG file to write")
+
+    plugins = sub.add_parser("plugins", help="list installed plugins and their availability")
+    plugins.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``modcore`` command; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except ModcoreError as exc:
+        print(f"modcore: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("modcore: interrupted", file=sys.stderr)
+        return 130
+
+
+def _load_scene(path: str):  # type: ignore[no-untyped-def]
+    from modcore.plugin import default_registry
+    from modcore.scene_io import load_scene
+
+    return load_scene(path, known_models=_robot_models(default_registry()))
+
+
+def _robot_models(registry) -> list[str]:  # type: ignore[no-untyped-def]
+    from modcore.dynamics import RobotDynamics
+
+    return [n for n in registry.names("dynamics") if issubclass(registry.entries["dynamics"][n].cls, RobotDynamics)]
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from modcore.planner import Planner
+
+    config = load_config(args.config) if args.config else SolveConfig()
+    config = config.merged(
+        backend=args.backend,
+        encoding=args.encoding,
+        slicing=args.slicing,
+        slices=args.slices,
+        time_limit=args.time_limit,
+        mip_gap=args.mip_gap,
+        threads=args.threads,
+        seed=args.seed,
+        verbose=args.verbose,
+    )
+    scene = _load_scene(args.scene)
+    for target in (args.json, args.plot):
+        if target and not Path(target).resolve().parent.is_dir():
+            raise ModcoreError(f"cannot write {target}: folder {Path(target).parent} does not exist")
+    planner = Planner(config)
+    result = planner.solve(scene)
+    if args.json:
+        result.write_json(args.json)
+    if args.plot and result.has_solution:
+        from modcore.plot import plot_result
+
+        plot_result(scene, result, args.plot)
+    if not args.quiet:
+        print(_summary(scene, result, args))
+    return EXIT_SOLVED if result.status.has_solution else EXIT_NO_SOLUTION
+
+
+def _summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no-untyped-def]
+    lines = [f"scene {scene.name!r}: {result.status.value} in {result.solve_seconds:.2f} s "
+             f"(backend {result.backend}, encoding {result.encoding}, "
+             f"slicing {result.slicing.get('strategy')} m={result.slicing.get('m')})"]
+    model = result.model
+    if model:
+        lines.append(f"  model: {model.get('variables')} variables, {model.get('binaries')} binaries, {model.get('rows')} rows")
+    if result.has_solution:
+        gap = "n/a" if result.mip_gap is None else f"{result.mip_gap:.2e}"
+        lines.append(f"  J = {result.objective:.6g}  (J_r = {result.J_r:.6g}, J_o = {result.J_o:.6g}, gap {gap})")
+        moved = result.moved_obstacles()
+        if moved:
+            parts = [f"{n} by {float((d[0] ** 2 + d[1] ** 2) ** 0.5):.3g}" for n, d in result.displacements.items() if n in moved]
+            lines.append("  moved: " + ", ".join(parts))
+        else:
+            lines.append("  moved: none")
+        from modcore.verify import Verification
+
+        v = result.verification
+        lines.append("  " + Verification(**v).summary() if v else "  not verified")
+    elif result.message:
+        lines.append(f"  {result.message}")
+    for target, label in ((args.json, "result"), (args.plot if result.has_solution else None, "figure")):
+        if target:
+            lines.append(f"  {label} written to {target}")
+    return "\n".join(lines)
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from modcore.result import Result
+    from modcore.verify import verify
+
+    scene = _load_scene(args.scene)
+    result = Result.read_json(args.result)
+    if result.scene != scene.name:
+        raise ModcoreError(f"{args.result}: belongs to scene {result.scene!r}, not {scene.name!r} ({args.scene})")
+    if not result.has_solution:
+        if not args.quiet:
+            print(f"{args.result}: status {result.status.value}, no solution to verify")
+        return EXIT_NO_SOLUTION
+    report = verify(scene, result)
+    if not args.quiet:
+        print(f"{args.result}: {report.summary()}")
+        print(f"  J = {report.objective:.6g}  (J_r = {report.J_r:.6g}, J_o = {report.J_o:.6g}), recomputed")
+        if report.worst_between_steps:
+            w = report.worst_between_steps
+            print(f"  between steps (information): worst clearance {w['clearance']:+.4f} m "
+                  f"to {w['obstacle']!r} between steps {w['between_steps'][0]} and {w['between_steps'][1]}")
+    return EXIT_SOLVED if report.ok else EXIT_NO_SOLUTION
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from modcore.plot import plot_result
+    from modcore.result import Result
+
+    scene = _load_scene(args.scene)
+    result = Result.read_json(args.result)
+    if not result.has_solution:
+        raise ModcoreError(f"{args.result}: status {result.status.value}, nothing to draw")
+    plot_result(scene, result, args.output)
+    print(f"figure written to {args.output}")
+    return EXIT_SOLVED
+
+
+def _cmd_plugins(args: argparse.Namespace) -> int:
+    from modcore.plugin import default_registry
+
+    registry = default_registry()
+    rows = []
+    for entry in registry.all_entries():
+        ok, why = entry.availability()
+        rows.append((entry.kind, entry.name, entry.source, "available" if ok else f"unavailable ({why})",
+                     getattr(entry.cls, "description", "")))
+    widths = [max([len(r[i]) for r in rows] + [len(h)]) for i, h in enumerate(("kind", "name", "plugin", "status"))]
+    header = ("kind", "name", "plugin", "status", "description")
+    print("  ".join(h.ljust(w) for h, w in zip(header, widths)) + "  description")
+    for row in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(row, widths)) + "  " + row[4])
+    for broken in registry.broken:
+        print(f"broken plugin {broken.name!r}: {broken.reason}")
+    return EXIT_SOLVED
+
+
+_COMMANDS = {"solve": _cmd_solve, "verify": _cmd_verify, "plot": _cmd_plot, "plugins": _cmd_plugins}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""Solve configuration: which backend, encoding and slicing, and their options.
+
+A config file is TOML with the same keys as the ``modcore solve`` flags
+(``time_limit`` or ``time-limit`` alike) and one options table per plugin
+kind::
+
+    backend = "scip"
+    encoding = "bigm"
+    slicing = "uniform"
+    slices = 1
+    time_limit = 60
+    mip_gap = 1e-4
+    threads = 1
+    seed = 0
+    verbose = false
+
+    [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
+    [encoding_options]
+    [slicing_options]
+
+Flags given on the command line win over the file.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from modcore.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class SolveConfig:
+    """Everything a solve needs besides the scene; defaults solve exactly with SCIP."""
+
+    backend: str = "scip"
+    encoding: str = "bigm"
+    slicing: str = "uniform"
+    slices: int = 1
+    time_limit: float | None = None
+    mip_gap: float | None = None
+    threads: int | None = None
+    seed: int | None = None
+    verbose: bool = False
+    backend_options: Mapping[str, Any] = field(default_factory=dict)
+    encoding_options: Mapping[str, Any] = field(default_factory=dict)
+    slicing_options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        validate_config(self)
+
+    def merged(self, **overrides: Any) -> "SolveConfig":
+        """A copy with every non-None override applied (flags over file)."""
+        return replace(self, **{k: v for k, v in overrides.items() if v is not None})
+
+
+_OPTION_TABLES = ("backend_options", "encoding_options", "slicing_options")
+
+
+def validate_config(config: SolveConfig, source: str = "config") -> None:
+    """Refuse values of the wrong type or range, naming the key."""
+    for key in ("backend", "encoding", "slicing"):
+        value = getattr(config, key)
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"{source}: {key}: must be a plugin name, got {value!r}")
+    _integer(source, "slices", config.slices, 1)
+    if config.threads is not None:
+        _integer(source, "threads", config.threads, 1)
+    if config.seed is not None:
+        _integer(source, "seed", config.seed, 0)
+    if config.time_limit is not None:
+        _number(source, "time_limit", config.time_limit)
+        if config.time_limit <= 0:
+            raise ConfigError(f"{source}: time_limit: must be > 0 seconds, got {config.time_limit!r}")
+    if config.mip_gap is not None:
+        _number(source, "mip_gap", config.mip_gap)
+        if config.mip_gap < 0:
+            raise ConfigError(f"{source}: mip_gap: must be >= 0, got {config.mip_gap!r}")
+    if not isinstance(config.verbose, bool):
+        raise ConfigError(f"{source}: verbose: must be true or false, got {config.verbose!r}")
+    for key in _OPTION_TABLES:
+        if not isinstance(getattr(config, key), Mapping):
+            raise ConfigError(f"{source}: {key}: must be a table")
+
+
+def _integer(source: str, key: str, value: Any, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{source}: {key}: must be an integer, got {value!r}")
+    if value < minimum:
+        raise ConfigError(f"{source}: {key}: must be >= {minimum}, got {value}")
+
+
+def _number(source: str, key: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{source}: {key}: must be a finite number, got {value!r}")
+
+
+def config_from_dict(data: Mapping[str, Any], source: str = "config") -> SolveConfig:
+    """A SolveConfig from parsed TOML; unknown keys are refused with the known ones listed."""
+    known = {f.name for f in fields(SolveConfig)}
+    values: dict[str, Any] = {}
+    for raw_key, value in data.items():
+        key = raw_key.replace("-", "_")
+        if key not in known:
+            raise ConfigError(f"{source}: {raw_key}: unknown key; known keys: {', '.join(sorted(known))}")
+        values[key] = value
+    try:
+        return SolveConfig(**values)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("config:", f"{source}:", 1)) from None
+
+
+def load_config(path: str | Path) -> SolveConfig:
+    """Read a config TOML file."""
+    source = str(path)
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{source}: cannot read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+    return config_from_dict(data, source)

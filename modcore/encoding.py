@@ -1,0 +1,76 @@
+"""The collision-encoding interface: how ``max(|dx|, |dy|) >= r_robot + r_i`` enters the model.
+
+An encoding adds variables and rows to a :class:`~modcore.model.MIQPModel`
+through a :class:`CollisionContext` that gives it the variable indices of the
+robot and obstacle positions; it knows nothing of solvers.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from modcore.model import MIQPModel
+from modcore.options import Configurable
+from modcore.scene import Scene
+
+
+@dataclass(frozen=True)
+class CollisionContext:
+    """What an encoding may read: the scene and the indices of the position variables.
+
+    Attributes
+    ----------
+    robot_position
+        Indices of the robot's (x, y) at every step, shape ``(T, 2)``.
+    obstacle_position
+        Indices of every obstacle's (x, y) at every step, shape ``(n_obstacles, T, 2)``.
+    separation
+        ``r_robot + r_i`` for every obstacle, shape ``(n_obstacles,)``.
+    steps
+        Which steps (0-based) need separation; all ``T`` by default.
+    """
+
+    scene: Scene
+    robot_position: np.ndarray
+    obstacle_position: np.ndarray
+    separation: np.ndarray
+    steps: np.ndarray
+
+    @property
+    def n_obstacles(self) -> int:
+        """Number of obstacles."""
+        return int(self.obstacle_position.shape[0])
+
+
+@dataclass
+class EncodingReport:
+    """What an encoding added: binary and row counts, and free-form figures (e.g. its M)."""
+
+    binaries: int
+    rows: int
+    details: dict[str, object] = field(default_factory=dict)
+
+
+class CollisionEncoding(Configurable, abc.ABC):
+    """Base class of collision-encoding plugins.
+
+    ``requires`` names the backend features the encoding's rows need
+    (``"binary"``; ``"indicator"`` for indicator constraints); the planner
+    refuses a backend that lacks one.
+    """
+
+    description: ClassVar[str] = ""
+    requires: ClassVar[frozenset[str]] = frozenset({"binary"})
+    requires_modules: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def kind(cls) -> str:
+        return "encoding"
+
+    @abc.abstractmethod
+    def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        """Add the separation constraints of ``context`` to ``model``."""

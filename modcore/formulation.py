@@ -1,0 +1,185 @@
+"""Building the MOD problem (eq. optimization_problem) as a neutral MIQP model.
+
+Blocks of the model (names are the keys of ``model.blocks``):
+
+``robot_state`` (T, nx), ``robot_control`` (T-1, nu), ``robot_step`` (T-1,
+n_pose) = ``p_{k+1} - p_k``, ``obstacle_state`` (n, T, 3) and
+``obstacle_velocity`` (n, T-1, 3); encodings add their own.  The objective is
+separable (a sum of ``w x_j^2`` and linear terms): the path term is written on
+``robot_step`` so that every squared term has its own variable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from modcore.dynamics import LinearDynamics, ObstacleDynamics, RobotDynamics
+from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.model import MIQPModel
+from modcore.scene import Scene
+
+ROBOT_STATE = "robot_state"
+ROBOT_CONTROL = "robot_control"
+ROBOT_STEP = "robot_step"
+OBSTACLE_STATE = "obstacle_state"
+OBSTACLE_VELOCITY = "obstacle_velocity"
+
+
+@dataclass
+class Trajectory:
+    """Arrays of one solution: robot states and controls, obstacle states and velocities."""
+
+    robot: np.ndarray  # (T, nx)
+    controls: np.ndarray  # (T-1, nu)
+    obstacles: np.ndarray  # (n, T, 3)
+    velocities: np.ndarray  # (n, T-1, 3)
+
+
+@dataclass
+class BuiltModel:
+    """A model with what is needed to read it back and to explain it."""
+
+    model: MIQPModel
+    scene: Scene
+    robot_dynamics: RobotDynamics
+    obstacle_dynamics: ObstacleDynamics
+    encoding_report: EncodingReport
+
+    def trajectory(self, x: np.ndarray) -> Trajectory:
+        """Read the trajectory arrays out of a solution vector."""
+        m = self.model
+        n = len(self.scene.obstacles)
+        T = self.scene.horizon
+        return Trajectory(
+            robot=m.value(x, ROBOT_STATE),
+            controls=m.value(x, ROBOT_CONTROL),
+            obstacles=m.value(x, OBSTACLE_STATE).reshape(n, T, 3),
+            velocities=m.value(x, OBSTACLE_VELOCITY).reshape(n, T - 1, 3),
+        )
+
+
+def reachable_boxes(
+    dynamics: LinearDynamics,
+    tau: float,
+    start: np.ndarray,
+    state_bounds: tuple[np.ndarray, np.ndarray],
+    control_bounds: tuple[np.ndarray, np.ndarray],
+    horizon: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step boxes ``(T, nx)`` that hold every state the dynamics can reach.
+
+    Interval arithmetic on ``x_{k+1} = A x_k + B u_k`` from the start, each step
+    intersected with the state bounds; valid (implied) bounds for the model.
+    """
+    a, b = dynamics.matrices(tau)
+    a_pos, a_neg = np.maximum(a, 0), np.minimum(a, 0)
+    b_pos, b_neg = np.maximum(b, 0), np.minimum(b, 0)
+    u_lo, u_hi = control_bounds
+    x_lo_bound, x_hi_bound = state_bounds
+    lo = np.empty((horizon, len(start)))
+    hi = np.empty((horizon, len(start)))
+    lo[0] = hi[0] = start
+    with np.errstate(invalid="ignore"):
+        for k in range(1, horizon):
+            nxt_lo = _interval_matmul(a_pos, lo[k - 1], a_neg, hi[k - 1]) + _interval_matmul(b_pos, u_lo, b_neg, u_hi)
+            nxt_hi = _interval_matmul(a_pos, hi[k - 1], a_neg, lo[k - 1]) + _interval_matmul(b_pos, u_hi, b_neg, u_lo)
+            lo[k] = np.maximum(nxt_lo, x_lo_bound)
+            hi[k] = np.minimum(nxt_hi, x_hi_bound)
+    return lo, hi
+
+
+def _interval_matmul(pos: np.ndarray, v1: np.ndarray, neg: np.ndarray, v2: np.ndarray) -> np.ndarray:
+    """``pos @ v1 + neg @ v2`` treating ``0 * inf`` as 0."""
+    return np.nan_to_num(_safe_dot(pos, v1) + _safe_dot(neg, v2), nan=0.0)
+
+
+def _safe_dot(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        products = np.where(m != 0, m * v[None, :], 0.0)
+    return products.sum(axis=1)
+
+
+def _add_dynamics_rows(
+    model: MIQPModel, name: str, dynamics: LinearDynamics, tau: float, state: np.ndarray, control: np.ndarray
+) -> None:
+    """Rows ``x_{k+1} - A x_k - B u_k = 0`` for every step; ``state`` is (..., T, nx)."""
+    a, b = dynamics.matrices(tau)
+    for r in range(dynamics.state_dim):
+        terms = [(1.0, state[..., 1:, r])]
+        terms += [(-a[r, c], state[..., :-1, c]) for c in range(dynamics.state_dim) if a[r, c] != 0]
+        terms += [(-b[r, c], control[..., :, c]) for c in range(dynamics.control_dim) if b[r, c] != 0]
+        model.add_rows(name, terms, 0.0, 0.0)
+
+
+def build_model(
+    scene: Scene,
+    robot_dynamics: RobotDynamics,
+    obstacle_dynamics: ObstacleDynamics,
+    encoding: CollisionEncoding,
+) -> BuiltModel:
+    """The whole MOD problem of ``scene`` with ``encoding``'s collision constraints."""
+    T, tau, w = scene.horizon, scene.tau, scene.weights
+    n = len(scene.obstacles)
+    model = MIQPModel(name=scene.name)
+
+    # Robot: states bounded by the scene and by reachability, start fixed, controls boxed.
+    x1 = robot_dynamics.initial_state(scene.robot)
+    u_bounds = robot_dynamics.control_bounds(scene.robot)
+    r_lo, r_hi = reachable_boxes(robot_dynamics, tau, x1, robot_dynamics.state_bounds(scene.robot), u_bounds, T)
+    robot_state = model.add_variables(ROBOT_STATE, (T, robot_dynamics.state_dim), r_lo, r_hi)
+    robot_control = model.add_variables(ROBOT_CONTROL, (T - 1, robot_dynamics.control_dim), *u_bounds)
+    _add_dynamics_rows(model, "robot_dynamics", robot_dynamics, tau, robot_state, robot_control)
+
+    # Obstacles: same, one block for all of them.
+    o_lo = np.empty((n, T, obstacle_dynamics.state_dim))
+    o_hi = np.empty_like(o_lo)
+    s_lo = np.empty((n, obstacle_dynamics.control_dim))
+    s_hi = np.empty_like(s_lo)
+    for i, obstacle in enumerate(scene.obstacles):
+        s_lo[i], s_hi[i] = obstacle_dynamics.control_bounds(obstacle)
+        o_lo[i], o_hi[i] = reachable_boxes(
+            obstacle_dynamics,
+            tau,
+            obstacle_dynamics.initial_state(obstacle),
+            obstacle_dynamics.state_bounds(obstacle),
+            (s_lo[i], s_hi[i]),
+            T,
+        )
+    obstacle_state = model.add_variables(OBSTACLE_STATE, (n, T, obstacle_dynamics.state_dim), o_lo, o_hi)
+    obstacle_velocity = model.add_variables(
+        OBSTACLE_VELOCITY, (n, T - 1, obstacle_dynamics.control_dim), s_lo[:, None, :], s_hi[:, None, :]
+    )
+    if n:
+        _add_dynamics_rows(model, "obstacle_dynamics", obstacle_dynamics, tau, obstacle_state, obstacle_velocity)
+
+    # Objective (eqs. obj_x, obj_u_o), separable.
+    pose = list(robot_dynamics.pose_indices)
+    robot_step = model.add_variables(ROBOT_STEP, (T - 1, len(pose)))
+    for j, c in enumerate(pose):
+        model.add_rows(
+            "robot_step", [(1.0, robot_step[:, j]), (-1.0, robot_state[1:, c]), (1.0, robot_state[:-1, c])], 0.0, 0.0
+        )
+    model.add_squares(robot_step, w.alpha_r)
+    goal = np.asarray(scene.robot.goal, float)
+    final_position = robot_state[T - 1, list(robot_dynamics.position_indices)]
+    goal_weight = w.alpha_r * w.alpha_re
+    model.add_squares(final_position, goal_weight)
+    model.add_linear(final_position, -2.0 * goal_weight * goal)
+    model.add_constant(goal_weight * float(goal @ goal))
+    if n:
+        obstacle_weight = np.array([o.weight for o in scene.obstacles]) * w.alpha_o * tau
+        model.add_squares(obstacle_velocity, np.broadcast_to(obstacle_weight[:, None, None], obstacle_velocity.shape))
+
+    # Collision constraints, by the encoding.
+    position = list(robot_dynamics.position_indices)
+    context = CollisionContext(
+        scene=scene,
+        robot_position=robot_state[:, position],
+        obstacle_position=obstacle_state[:, :, list(obstacle_dynamics.position_indices)],
+        separation=np.array([scene.separation(o) for o in scene.obstacles], float),
+        steps=np.arange(T),
+    )
+    report = encoding.encode(model, context)
+    return BuiltModel(model, scene, robot_dynamics, obstacle_dynamics, report)

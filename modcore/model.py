@@ -1,0 +1,300 @@
+"""The solver-neutral MIQP model that encodings write and backends read.
+
+    minimise    0.5 x' P x + q' x + c
+    subject to  l <= A x <= u,   lb <= x <= ub,   x_j integer in {0, 1} where binary[j]
+
+Variables are added in named blocks (numpy index arrays of any shape), rows in
+named groups, both vectorised: a row group is a list of ``(coefficient,
+variable index)`` terms broadcast to the same length, so one call adds
+thousands of rows.  ``P`` must be positive semidefinite (the model is convex
+but for the binaries).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+ArrayLike = np.ndarray | float | int | Sequence[float]
+
+
+@dataclass(frozen=True)
+class RowGroup:
+    """A named, contiguous range of rows, ``start`` to ``start + count``."""
+
+    name: str
+    start: int
+    count: int
+
+
+@dataclass
+class MIQPModel:
+    """A mixed-binary convex QP in neutral form, built incrementally.
+
+    Use :meth:`add_variables`, :meth:`add_rows`, :meth:`add_quadratic`,
+    :meth:`add_linear` and :meth:`add_constant`; read with the properties
+    ``A``, ``P``, ``q`` and the arrays ``lb``, ``ub``, ``binary``.
+    """
+
+    name: str = "mod"
+    blocks: dict[str, np.ndarray] = field(default_factory=dict)
+    row_groups: dict[str, RowGroup] = field(default_factory=dict)
+    constant: float = 0.0
+    _lb: list[np.ndarray] = field(default_factory=list, repr=False)
+    _ub: list[np.ndarray] = field(default_factory=list, repr=False)
+    _binary: list[np.ndarray] = field(default_factory=list, repr=False)
+    _n: int = 0
+    _rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
+    _row_l: list[np.ndarray] = field(default_factory=list, repr=False)
+    _row_u: list[np.ndarray] = field(default_factory=list, repr=False)
+    _m: int = 0
+    _p_terms: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
+    _q_terms: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
+    _cache: dict[str, object] = field(default_factory=dict, repr=False)
+
+    # ---- variables -------------------------------------------------------------
+    def add_variables(
+        self,
+        name: str,
+        shape: int | tuple[int, ...],
+        lower: ArrayLike = -np.inf,
+        upper: ArrayLike = np.inf,
+        binary: bool = False,
+    ) -> np.ndarray:
+        """Add a block of variables; returns their global indices with ``shape``."""
+        if name in self.blocks:
+            raise ValueError(f"variable block {name!r} exists already")
+        shape = (shape,) if isinstance(shape, int) else tuple(shape)
+        count = int(np.prod(shape, dtype=int))
+        index = np.arange(self._n, self._n + count).reshape(shape)
+        lower_arr = np.broadcast_to(np.asarray(lower, float), shape).reshape(-1).copy()
+        upper_arr = np.broadcast_to(np.asarray(upper, float), shape).reshape(-1).copy()
+        if binary:
+            lower_arr = np.maximum(lower_arr, 0.0)
+            upper_arr = np.minimum(upper_arr, 1.0)
+        if np.any(lower_arr > upper_arr):
+            raise ValueError(f"variable block {name!r} has a lower bound above its upper bound")
+        self._lb.append(lower_arr)
+        self._ub.append(upper_arr)
+        self._binary.append(np.full(count, binary))
+        self._n += count
+        self.blocks[name] = index
+        self._cache.clear()
+        return index
+
+    @property
+    def n_variables(self) -> int:
+        """Number of variables."""
+        return self._n
+
+    @property
+    def lb(self) -> np.ndarray:
+        """Lower bounds of all variables."""
+        return self._cached("lb", lambda: np.concatenate(self._lb) if self._lb else np.zeros(0))
+
+    @property
+    def ub(self) -> np.ndarray:
+        """Upper bounds of all variables."""
+        return self._cached("ub", lambda: np.concatenate(self._ub) if self._ub else np.zeros(0))
+
+    @property
+    def binary(self) -> np.ndarray:
+        """Boolean mask of the binary variables."""
+        return self._cached("binary", lambda: np.concatenate(self._binary) if self._binary else np.zeros(0, bool))
+
+    @property
+    def n_binaries(self) -> int:
+        """Number of binary variables."""
+        return int(self.binary.sum())
+
+    def tighten_bounds(self, index: np.ndarray, lower: ArrayLike | None = None, upper: ArrayLike | None = None) -> None:
+        """Intersect the bounds of variables ``index`` with ``[lower, upper]``."""
+        index = np.asarray(index).reshape(-1)
+        lb, ub = self.lb.copy(), self.ub.copy()
+        if lower is not None:
+            lb[index] = np.maximum(lb[index], np.broadcast_to(np.asarray(lower, float), index.shape))
+        if upper is not None:
+            ub[index] = np.minimum(ub[index], np.broadcast_to(np.asarray(upper, float), index.shape))
+        if np.any(lb[index] > ub[index] + 1e-12):
+            raise ValueError("tightened bounds cross: the lower bound is above the upper bound")
+        self._lb, self._ub = [lb], [ub]
+        self._binary = [self.binary.copy()]
+        self._cache.clear()
+
+    # ---- rows ------------------------------------------------------------------
+    def add_rows(
+        self,
+        name: str,
+        terms: Iterable[tuple[ArrayLike, np.ndarray]],
+        lower: ArrayLike = -np.inf,
+        upper: ArrayLike = np.inf,
+    ) -> RowGroup:
+        """Add rows ``lower <= sum_t coef_t * x[index_t] <= upper``.
+
+        Every term is ``(coefficient, variable index)``; both broadcast to the
+        common row count, so row ``r`` reads
+        ``sum_t coef_t[r] * x[index_t[r]]``.  Zero coefficients are dropped.
+        """
+        terms = [(np.asarray(c, float), np.asarray(i)) for c, i in terms]
+        shapes = [np.broadcast(c, i).shape for c, i in terms] + [np.shape(lower), np.shape(upper)]
+        count = int(np.prod(np.broadcast_shapes(*shapes), dtype=int))
+        if count == 0:
+            group = RowGroup(name, self._m, 0)
+        else:
+            full = np.broadcast_shapes(*shapes)
+            rows_local = np.arange(count)
+            all_r, all_c, all_v = [], [], []
+            for coef, idx in terms:
+                c = np.broadcast_to(coef, full).reshape(-1)
+                i = np.broadcast_to(idx, full).reshape(-1)
+                keep = c != 0
+                all_r.append(rows_local[keep] + self._m)
+                all_c.append(i[keep].astype(np.int64))
+                all_v.append(c[keep])
+            if all_r:
+                self._rows.append((np.concatenate(all_r), np.concatenate(all_c), np.concatenate(all_v)))
+            self._row_l.append(np.broadcast_to(np.asarray(lower, float), full).reshape(-1).copy())
+            self._row_u.append(np.broadcast_to(np.asarray(upper, float), full).reshape(-1).copy())
+            group = RowGroup(name, self._m, count)
+            self._m += count
+        if name in self.row_groups:
+            previous = self.row_groups[name]
+            if previous.start + previous.count != group.start:
+                raise ValueError(f"row group {name!r} exists already and is not contiguous")
+            group = RowGroup(name, previous.start, previous.count + group.count)
+        self.row_groups[name] = group
+        self._cache.clear()
+        return group
+
+    @property
+    def n_rows(self) -> int:
+        """Number of linear rows."""
+        return self._m
+
+    @property
+    def A(self) -> sp.csr_matrix:
+        """The row matrix, ``n_rows x n_variables``, CSR."""
+
+        def build() -> sp.csr_matrix:
+            if not self._rows:
+                return sp.csr_matrix((self._m, self._n))
+            r = np.concatenate([t[0] for t in self._rows])
+            c = np.concatenate([t[1] for t in self._rows])
+            v = np.concatenate([t[2] for t in self._rows])
+            return sp.csr_matrix((v, (r, c)), shape=(self._m, self._n))
+
+        return self._cached("A", build)
+
+    @property
+    def row_lower(self) -> np.ndarray:
+        """Lower side ``l`` of every row."""
+        return self._cached("l", lambda: np.concatenate(self._row_l) if self._row_l else np.zeros(0))
+
+    @property
+    def row_upper(self) -> np.ndarray:
+        """Upper side ``u`` of every row."""
+        return self._cached("u", lambda: np.concatenate(self._row_u) if self._row_u else np.zeros(0))
+
+    # ---- objective -------------------------------------------------------------
+    def add_quadratic(self, rows: np.ndarray, cols: np.ndarray, values: ArrayLike) -> None:
+        """Add entries to ``P`` (the objective is ``0.5 x'Px``); give both triangles."""
+        rows, cols = np.asarray(rows).reshape(-1), np.asarray(cols).reshape(-1)
+        values = np.broadcast_to(np.asarray(values, float), rows.shape).reshape(-1)
+        self._p_terms.append((rows, cols, values))
+        self._cache.clear()
+
+    def add_squares(self, index: np.ndarray, weight: ArrayLike) -> None:
+        """Add ``weight * x_j^2`` for every ``j`` in ``index`` (a diagonal term of P)."""
+        index = np.asarray(index)
+        weight = np.broadcast_to(np.asarray(weight, float), index.shape).reshape(-1)
+        index = index.reshape(-1)
+        self.add_quadratic(index, index, 2.0 * weight)
+
+    def add_linear(self, index: np.ndarray, coefficient: ArrayLike) -> None:
+        """Add ``coefficient * x_j`` for every ``j`` in ``index``."""
+        index = np.asarray(index)
+        coefficient = np.broadcast_to(np.asarray(coefficient, float), index.shape).reshape(-1)
+        self._q_terms.append((index.reshape(-1), coefficient))
+        self._cache.clear()
+
+    def add_constant(self, value: float) -> None:
+        """Add a constant to the objective."""
+        self.constant += float(value)
+
+    @property
+    def P(self) -> sp.csc_matrix:
+        """The symmetric PSD objective matrix (objective ``0.5 x'Px``), CSC."""
+
+        def build() -> sp.csc_matrix:
+            if not self._p_terms:
+                return sp.csc_matrix((self._n, self._n))
+            r = np.concatenate([t[0] for t in self._p_terms])
+            c = np.concatenate([t[1] for t in self._p_terms])
+            v = np.concatenate([t[2] for t in self._p_terms])
+            return sp.csc_matrix((v, (r, c)), shape=(self._n, self._n))
+
+        return self._cached("P", build)
+
+    @property
+    def q(self) -> np.ndarray:
+        """The linear objective vector."""
+
+        def build() -> np.ndarray:
+            q = np.zeros(self._n)
+            for idx, coef in self._q_terms:
+                np.add.at(q, idx, coef)
+            return q
+
+        return self._cached("q", build)
+
+    @property
+    def has_quadratic_objective(self) -> bool:
+        """True when ``P`` has a non-zero entry."""
+        return self.P.nnz > 0 and bool(np.any(self.P.data != 0))
+
+    @property
+    def is_separable(self) -> bool:
+        """True when ``P`` is diagonal (every quadratic term is ``w x_j^2``)."""
+        p = self.P.tocoo()
+        return bool(np.all((p.row == p.col) | (p.data == 0)))
+
+    def objective_value(self, x: np.ndarray) -> float:
+        """``0.5 x'Px + q'x + c`` at ``x``."""
+        x = np.asarray(x, float)
+        return float(0.5 * x @ (self.P @ x) + self.q @ x + self.constant)
+
+    # ---- reading a solution -------------------------------------------------------
+    def value(self, x: np.ndarray, block: str) -> np.ndarray:
+        """The values of block ``block`` in solution ``x``, in the block's shape."""
+        return np.asarray(x, float)[self.blocks[block]]
+
+    def max_violation(self, x: np.ndarray) -> float:
+        """Largest violation of any row, bound or integrality at ``x`` (0 when feasible)."""
+        x = np.asarray(x, float)
+        worst = 0.0
+        if self._m:
+            ax = self.A @ x
+            worst = max(worst, float(np.max(self.row_lower - ax, initial=0.0)), float(np.max(ax - self.row_upper, initial=0.0)))
+        worst = max(worst, float(np.max(self.lb - x, initial=0.0)), float(np.max(x - self.ub, initial=0.0)))
+        b = self.binary
+        if b.any():
+            worst = max(worst, float(np.max(np.abs(x[b] - np.round(x[b])))))
+        return worst
+
+    def summary(self) -> dict[str, int]:
+        """Counts: variables, binaries, rows, non-zeros of A and P."""
+        return {
+            "variables": self.n_variables,
+            "binaries": self.n_binaries,
+            "rows": self.n_rows,
+            "nonzeros": int(self.A.nnz),
+            "quadratic_nonzeros": int(self.P.nnz),
+        }
+
+    def _cached(self, key: str, build):  # type: ignore[no-untyped-def]
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]

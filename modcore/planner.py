@@ -1,0 +1,198 @@
+"""The planner: picks the plugins a config names, solves, and verifies every answer.
+
+``Planner(config).solve(scene)`` resolves the backend, encoding, slicing
+strategy and dynamics from the registry, checks the backend's capabilities
+before dispatch, and runs the strategy, which calls :meth:`Planner.solve_window`
+for each exact sub-solve.  Every result with a solution, each window and the
+joined one, goes through :func:`modcore.verify.verify`; one that fails is
+reported as ``error`` with its arrays dropped, never as a success.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from modcore.backend import Backend, BackendResult, SolveOptions, Status, check_capabilities
+from modcore.config import SolveConfig
+from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
+from modcore.encoding import CollisionEncoding
+from modcore.errors import ModcoreError, PluginError, SceneError
+from modcore.formulation import OBSTACLE_STATE, OBSTACLE_VELOCITY, ROBOT_CONTROL, ROBOT_STATE, ROBOT_STEP, BuiltModel, build_model
+from modcore.plugin import PluginRegistry, default_registry
+from modcore.result import Result
+from modcore.scene import Scene
+from modcore.slicing import SlicingStrategy
+from modcore.verify import verify
+
+
+class Planner:
+    """Solves scenes with the plugins named by a :class:`~modcore.config.SolveConfig`."""
+
+    def __init__(self, config: SolveConfig | None = None, registry: PluginRegistry | None = None) -> None:
+        self.config = config or SolveConfig()
+        self.registry = registry or default_registry()
+        self.backend: Backend = self._make("backend", self.config.backend, self.config.backend_options)
+        self.encoding: CollisionEncoding = self._make("encoding", self.config.encoding, self.config.encoding_options)
+        self.strategy: SlicingStrategy = self._make("slicing", self.config.slicing, self.config.slicing_options)
+        self.obstacle_dynamics = self._dynamics(OBSTACLE_MODEL, ObstacleDynamics)
+        if self.strategy.needs_warm_start and not self.backend.capabilities.warm_start:
+            raise PluginError(
+                f"slicing {self.strategy.name!r} needs a backend with warm start; "
+                f"backend {self.backend.name!r} has none"
+            )
+
+    @property
+    def time_limit(self) -> float | None:
+        """The configured overall time limit, seconds."""
+        return self.config.time_limit
+
+    def _make(self, kind: str, name: str, options: Any) -> Any:
+        cls = self.registry.get(kind, name)
+        return cls(**dict(options))
+
+    def _dynamics(self, name: str, base: type) -> Any:
+        cls = self.registry.get("dynamics", name)
+        if not issubclass(cls, base):
+            raise PluginError(f"dynamics {name!r} is a {cls.__name__}, not a {base.__name__}")
+        return cls()
+
+    def robot_dynamics(self, scene: Scene) -> RobotDynamics:
+        """The robot dynamics plugin the scene names (SceneError if unknown)."""
+        try:
+            dynamics = self._dynamics(scene.robot.model, RobotDynamics)
+        except PluginError as exc:
+            raise SceneError(str(exc).replace("dynamics ", "", 1), source=scene.source, key="robot.model") from None
+        dynamics.initial_state(scene.robot)  # checks start_state's length
+        return dynamics
+
+    def build(self, scene: Scene) -> BuiltModel:
+        """The neutral model of ``scene`` with the configured encoding."""
+        return build_model(scene, self.robot_dynamics(scene), self.obstacle_dynamics, self.encoding)
+
+    # ---- solving ------------------------------------------------------------------
+    def solve(self, scene: Scene) -> Result:
+        """Solve ``scene`` with the configured strategy; the result is verified."""
+        dynamics = self.robot_dynamics(scene)
+        if self.config.slices > scene.horizon - 1:
+            raise SceneError(
+                f"--slices {self.config.slices} exceeds the {scene.horizon - 1} transitions of the horizon",
+                source=scene.source,
+                key="horizon",
+            )
+        start = time.perf_counter()
+        result = self.strategy.run(scene, self.config.slices, self)
+        result.slicing = {"strategy": self.strategy.name, "m": self.config.slices, **result.slicing}
+        result.solve_seconds = result.solve_seconds or time.perf_counter() - start
+        result.recompute_costs(scene, dynamics)
+        self._verify_into(scene, result, dynamics)
+        return result
+
+    def solve_window(self, scene: Scene, time_limit: float | None = None, warm_start: Result | None = None) -> Result:
+        """Solve ``scene`` exactly (no slicing) with the configured backend and encoding."""
+        dynamics = self.robot_dynamics(scene)
+        build_start = time.perf_counter()
+        built = build_model(scene, dynamics, self.obstacle_dynamics, self.encoding)
+        build_seconds = time.perf_counter() - build_start
+        options = SolveOptions(
+            time_limit=time_limit if time_limit is not None else self.config.time_limit,
+            mip_gap=self.config.mip_gap,
+            threads=self.config.threads,
+            seed=self.config.seed,
+            verbose=self.config.verbose,
+            warm_start=None if warm_start is None else warm_start_vector(built, warm_start),
+        )
+        check_capabilities(self.backend, built.model, options, self.encoding.requires)
+        backend_result = self._call_backend(built, options)
+        result = Result(
+            scene=scene.name,
+            status=backend_result.status,
+            backend=self.backend.name,
+            encoding=self.encoding.name,
+            slicing={},
+            tau=scene.tau,
+            solve_seconds=backend_result.wall_seconds,
+            mip_gap=backend_result.gap,
+            best_bound=backend_result.best_bound,
+            message=backend_result.message,
+            robot_model=scene.robot.model,
+            model={
+                **built.model.summary(),
+                "build_seconds": round(build_seconds, 6),
+                "encoding": built.encoding_report.details,
+            },
+        )
+        if backend_result.details:
+            result.extra["backend"] = backend_result.details
+        if backend_result.nodes is not None:
+            result.extra["nodes"] = backend_result.nodes
+        if result.status.has_solution:
+            if backend_result.x is None or np.shape(backend_result.x) != (built.model.n_variables,):
+                result.status = Status.ERROR
+                result.message = f"backend {self.backend.name!r} reported {backend_result.status.value} without a solution vector"
+            else:
+                trajectory = built.trajectory(np.asarray(backend_result.x, float))
+                result.robot = trajectory.robot
+                result.controls = trajectory.controls
+                result.obstacles = {o.name: trajectory.obstacles[i] for i, o in enumerate(scene.obstacles)}
+                result.recompute_costs(scene, dynamics)
+                if backend_result.objective is not None and result.objective is not None:
+                    result.extra["backend_objective"] = backend_result.objective
+        self._verify_into(scene, result, dynamics)
+        return result
+
+    def _call_backend(self, built: BuiltModel, options: SolveOptions) -> BackendResult:
+        """Run the backend; an exception from it becomes an ``error`` result, not a crash."""
+        start = time.perf_counter()
+        try:
+            outcome = self.backend.solve(built.model, options)
+        except ModcoreError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a misbehaving plugin must not crash the user
+            return BackendResult(
+                Status.ERROR,
+                wall_seconds=time.perf_counter() - start,
+                message=f"backend {self.backend.name!r} failed: {type(exc).__name__}: {exc}",
+            )
+        if not isinstance(outcome, BackendResult):
+            return BackendResult(
+                Status.ERROR,
+                wall_seconds=time.perf_counter() - start,
+                message=f"backend {self.backend.name!r} returned {type(outcome).__name__}, not a BackendResult",
+            )
+        return outcome
+
+    def _verify_into(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
+        """Verify ``result``; on failure mark it ``error`` and drop its arrays."""
+        if not result.has_solution:
+            return
+        report = verify(scene, result, dynamics)
+        result.verification = report.to_dict()
+        if not report.ok:
+            result.status = Status.ERROR
+            result.message = "solution rejected by the verifier: " + "; ".join(report.failures)
+            result.drop_solution()
+
+
+def warm_start_vector(built: BuiltModel, start: Result) -> np.ndarray:
+    """A (partial) solution vector from a result's trajectory; NaN where unknown (encoding variables)."""
+    model, scene = built.model, built.scene
+    x = np.full(model.n_variables, np.nan)
+    robot = np.asarray(start.robot, float)
+    x[model.blocks[ROBOT_STATE]] = robot
+    x[model.blocks[ROBOT_CONTROL]] = np.asarray(start.controls, float)
+    pose = list(built.robot_dynamics.pose_indices)
+    x[model.blocks[ROBOT_STEP]] = np.diff(robot[:, pose], axis=0)
+    if scene.obstacles:
+        obstacles = start.obstacle_array(scene)
+        x[model.blocks[OBSTACLE_STATE]] = obstacles
+        x[model.blocks[OBSTACLE_VELOCITY]] = np.diff(obstacles, axis=1) / scene.tau
+    return x
+
+
+def solve(scene: Scene, config: SolveConfig | None = None, registry: PluginRegistry | None = None, **overrides: Any) -> Result:
+    """Solve ``scene``; keyword overrides (``backend="scip"``, ``slices=2``, ...) change the config."""
+    config = (config or SolveConfig()).merged(**overrides)
+    return Planner(config, registry).solve(scene)

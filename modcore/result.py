@@ -1,0 +1,215 @@
+"""The result of a solve, and its JSON file (spec section 3).
+
+Costs in a result are always recomputed from its arrays
+(:func:`modcore.costs.compute_costs`), never copied from a solver.  Keys
+beyond the spec's (``best_bound``, ``model``, ``verification``, ``slices``,
+...) are additions; the spec's keys keep their meaning.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modcore.backend import Status
+from modcore.costs import compute_costs
+from modcore.dynamics import RobotDynamics
+from modcore.errors import ResultError
+from modcore.scene import Scene
+
+
+@dataclass
+class Result:
+    """One solve's outcome; arrays are None when there is no solution."""
+
+    scene: str
+    status: Status
+    backend: str
+    encoding: str
+    slicing: dict[str, Any]
+    tau: float
+    solve_seconds: float
+    objective: float | None = None
+    J_r: float | None = None
+    J_o: float | None = None
+    mip_gap: float | None = None
+    best_bound: float | None = None
+    robot: np.ndarray | None = None
+    controls: np.ndarray | None = None
+    obstacles: dict[str, np.ndarray] | None = None
+    message: str = ""
+    robot_model: str | None = None
+    model: dict[str, Any] = field(default_factory=dict)
+    verification: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def has_solution(self) -> bool:
+        """True when the result carries a trajectory (optimal or feasible)."""
+        return self.robot is not None
+
+    @property
+    def displacements(self) -> dict[str, np.ndarray]:
+        """Each obstacle's total displacement ``o_T - o_1`` (x, y, theta)."""
+        if self.obstacles is None:
+            return {}
+        return {name: states[-1] - states[0] for name, states in self.obstacles.items()}
+
+    def moved_obstacles(self, threshold: float = 1e-3) -> list[str]:
+        """Names of the obstacles displaced by more than ``threshold`` (x, y distance)."""
+        return [n for n, d in self.displacements.items() if float(np.hypot(d[0], d[1])) > threshold]
+
+    def obstacle_array(self, scene: Scene) -> np.ndarray:
+        """Obstacle states as one array ``(n, T, 3)`` in the scene's obstacle order."""
+        assert self.obstacles is not None
+        if not scene.obstacles:
+            return np.zeros((0, len(self.robot) if self.robot is not None else 0, 3))
+        return np.stack([np.asarray(self.obstacles[name], float) for name in scene.obstacle_names])
+
+    def recompute_costs(self, scene: Scene, dynamics: RobotDynamics) -> None:
+        """Set ``objective``, ``J_r``, ``J_o`` from the arrays."""
+        if self.robot is None:
+            self.objective = self.J_r = self.J_o = None
+            return
+        costs = compute_costs(
+            scene, self.robot, self.obstacle_array(scene), dynamics.pose_indices, dynamics.position_indices
+        )
+        self.objective, self.J_r, self.J_o = costs.objective, costs.J_r, costs.J_o
+
+    def drop_solution(self) -> None:
+        """Remove the arrays and costs (a solution that must not be reported)."""
+        self.robot = self.controls = self.obstacles = None
+        self.objective = self.J_r = self.J_o = None
+
+    # ---- JSON ------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The spec's JSON object (plus modcore's additional keys)."""
+        out: dict[str, Any] = {
+            "scene": self.scene,
+            "status": self.status.value,
+            "objective": _number(self.objective),
+            "J_r": _number(self.J_r),
+            "J_o": _number(self.J_o),
+            "mip_gap": _number(self.mip_gap),
+            "best_bound": _number(self.best_bound),
+            "backend": self.backend,
+            "encoding": self.encoding,
+            "slicing": self.slicing,
+            "solve_seconds": round(float(self.solve_seconds), 6),
+            "tau": self.tau,
+        }
+        if self.robot_model:
+            out["robot_model"] = self.robot_model
+        if self.has_solution:
+            out["robot"] = np.asarray(self.robot).tolist()
+            out["controls"] = np.asarray(self.controls).tolist()
+            out["obstacles"] = {n: np.asarray(v).tolist() for n, v in (self.obstacles or {}).items()}
+            out["displacements"] = {n: d.tolist() for n, d in self.displacements.items()}
+        if self.message:
+            out["message"] = self.message
+        for key in ("model", "verification", "extra"):
+            value = getattr(self, key)
+            if value:
+                out[key] = value
+        return out
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """The result as JSON text."""
+        return json.dumps(self.to_dict(), indent=indent, default=_json_default)
+
+    def write_json(self, path: str | Path) -> None:
+        """Write :meth:`to_json` to ``path``."""
+        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<result>") -> "Result":
+        """Parse a result object; ResultError names the key at fault."""
+        if not isinstance(data, dict):
+            raise ResultError(f"{source}: must hold a JSON object")
+        try:
+            status = Status(data["status"])
+        except KeyError:
+            raise ResultError(f"{source}: status: missing required key") from None
+        except ValueError:
+            allowed = ", ".join(s.value for s in Status)
+            raise ResultError(f"{source}: status: {data['status']!r} is not one of {allowed}") from None
+        for key in ("scene", "tau"):
+            if key not in data:
+                raise ResultError(f"{source}: {key}: missing required key")
+        result = cls(
+            scene=data["scene"],
+            status=status,
+            backend=data.get("backend", ""),
+            encoding=data.get("encoding", ""),
+            slicing=data.get("slicing", {}),
+            tau=data["tau"],
+            solve_seconds=data.get("solve_seconds", 0.0),
+            objective=data.get("objective"),
+            J_r=data.get("J_r"),
+            J_o=data.get("J_o"),
+            mip_gap=data.get("mip_gap"),
+            best_bound=data.get("best_bound"),
+            message=data.get("message", ""),
+            robot_model=data.get("robot_model"),
+            model=data.get("model", {}),
+            verification=data.get("verification", {}),
+            extra=data.get("extra", {}),
+        )
+        if "robot" in data:
+            result.robot = _array(data, "robot", source, 2)
+            result.controls = _array(data, "controls", source, 2)
+            raw = data.get("obstacles")
+            if not isinstance(raw, dict):
+                raise ResultError(f"{source}: obstacles: must be an object of name -> positions")
+            result.obstacles = {name: _array(raw, name, f"{source}: obstacles", 2) for name in raw}
+        return result
+
+    @classmethod
+    def read_json(cls, path: str | Path) -> "Result":
+        """Read a result file."""
+        source = str(path)
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ResultError(f"{source}: no such file") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ResultError(f"{source}: not a readable JSON file: {exc}") from None
+        return cls.from_dict(data, source)
+
+
+def _array(data: dict[str, Any], key: str, source: str, ndim: int) -> np.ndarray:
+    if key not in data:
+        raise ResultError(f"{source}: {key}: missing required key")
+    try:
+        value = np.asarray(data[key], dtype=float)
+    except (TypeError, ValueError):
+        raise ResultError(f"{source}: {key}: must be an array of numbers") from None
+    if value.ndim != ndim and value.size:
+        raise ResultError(f"{source}: {key}: must be a {ndim}-d array, got shape {value.shape}")
+    if not np.all(np.isfinite(value)):
+        raise ResultError(f"{source}: {key}: holds a non-finite number")
+    return value
+
+
+def _number(value: float | None) -> float | None:
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, Status):
+        return value.value
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")

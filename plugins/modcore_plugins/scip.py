@@ -1,0 +1,200 @@
+"""SCIP backend via pyscipopt: solves the neutral MIQP exactly (branch and bound).
+
+The quadratic objective is written as one epigraph variable per squared term
+(``t_j >= 0.5 P_jj x_j^2``, objective ``sum t_j + q'x + c``), which gives SCIP
+a much tighter relaxation than one constraint for all of ``0.5 x'Px``; a
+non-diagonal remainder of ``P`` gets one epigraph of its own.
+
+Ipopt (SCIP's NLP heuristic) was seen to corrupt the heap inside MUMPS on
+some scenes here; an Ipopt option file with ``mumps_pivot_order 0`` passed as
+``nlpi/ipopt/optfile`` avoided it, and is written by default.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
+from modcore.errors import ConfigError
+from modcore.model import MIQPModel
+from modcore.plugin import hookimpl
+
+IPOPT_OPTIONS = "mumps_pivot_order 0\n"
+
+_STATUS = {
+    "optimal": Status.OPTIMAL,
+    "infeasible": Status.INFEASIBLE,
+}
+_STOPPED = {"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit", "gaplimit", "sollimit",
+            "bestsollimit", "memlimit", "userinterrupt", "restartlimit", "primallimit", "duallimit"}
+
+
+def _ipopt_option_file() -> str:
+    """Path of an Ipopt option file holding the MUMPS workaround (written once)."""
+    path = Path(tempfile.gettempdir()) / "modcore-ipopt.opt"
+    if not path.exists() or path.read_text() != IPOPT_OPTIONS:
+        path.write_text(IPOPT_OPTIONS)
+    return str(path)
+
+
+def _bound(value: float) -> float | None:
+    return None if not math.isfinite(value) else float(value)
+
+
+class ScipBackend(Backend):
+    """Exact MIQP through SCIP (pyscipopt); takes binaries, a convex quadratic objective, MIP starts."""
+
+    name = "scip"
+    description = "SCIP branch-and-bound through pyscipopt (exact)"
+    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=False)
+    requires_modules = ("pyscipopt",)
+    option_defaults = {"parameters": {}, "ipopt_workaround": True, "separable_objective": True}
+    option_help = {
+        "parameters": "raw SCIP parameters, e.g. {'limits/nodes' = 1000}",
+        "ipopt_workaround": "pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap corruption seen here)",
+        "separable_objective": "one epigraph variable per squared term (tighter relaxation)",
+    }
+
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        import pyscipopt
+
+        start = time.perf_counter()
+        scip = pyscipopt.Model(model.name)
+        if not options.verbose:
+            scip.hideOutput()
+        self._set_parameters(scip, options, start)
+        variables = self._add_variables(scip, model)
+        self._add_rows(scip, model, variables)
+        self._add_objective(scip, model, variables)
+        if options.warm_start is not None:
+            self._add_warm_start(scip, model, variables, options.warm_start)
+        if options.time_limit is not None:
+            remaining = max(0.01, options.time_limit - (time.perf_counter() - start))
+            scip.setParam("limits/time", remaining)
+        scip.optimize()
+        return self._outcome(scip, model, variables, start)
+
+    # ---- building ------------------------------------------------------------------
+    def _set_parameters(self, scip: Any, options: SolveOptions, start: float) -> None:
+        if self.options["ipopt_workaround"]:
+            scip.setParam("nlpi/ipopt/optfile", _ipopt_option_file())
+        if options.mip_gap is not None:
+            scip.setParam("limits/gap", options.mip_gap)
+        if options.seed is not None:
+            scip.setParam("randomization/randomseedshift", int(options.seed))
+        if options.threads is not None:
+            scip.setParam("lp/threads", int(options.threads))
+        for key, value in dict(self.options["parameters"]).items():
+            try:
+                scip.setParam(key, value)
+            except (KeyError, LookupError, TypeError, ValueError) as exc:
+                raise ConfigError(f"backend 'scip': parameter {key!r} = {value!r} refused by SCIP: {exc}") from None
+
+    def _add_variables(self, scip: Any, model: MIQPModel) -> list[Any]:
+        lb, ub, binary, q = model.lb, model.ub, model.binary, model.q
+        return [
+            scip.addVar(name=f"x{j}", vtype="B" if binary[j] else "C", lb=_bound(lb[j]), ub=_bound(ub[j]), obj=float(q[j]))
+            for j in range(model.n_variables)
+        ]
+
+    def _add_rows(self, scip: Any, model: MIQPModel, variables: list[Any]) -> None:
+        from pyscipopt.scip import Expr, ExprCons, Term
+
+        a = model.A.tocsr()
+        lower, upper = model.row_lower, model.row_upper
+        for r in range(model.n_rows):
+            begin, end = a.indptr[r], a.indptr[r + 1]
+            terms = {Term(variables[c]): float(v) for c, v in zip(a.indices[begin:end], a.data[begin:end])}
+            scip.addCons(ExprCons(Expr(terms), lhs=_bound(lower[r]), rhs=_bound(upper[r])), name=f"r{r}")
+
+    def _add_objective(self, scip: Any, model: MIQPModel, variables: list[Any]) -> None:
+        p = model.P.tocoo()
+        diagonal = p.row == p.col
+        off_diagonal = ~diagonal & (p.data != 0)
+        if not self.options["separable_objective"]:
+            diagonal = np.zeros_like(diagonal)
+            off_diagonal = p.data != 0
+        weights: dict[int, float] = {}
+        for j, v in zip(p.row[diagonal], p.data[diagonal]):
+            weights[int(j)] = weights.get(int(j), 0.0) + 0.5 * float(v)
+        for j, w in weights.items():
+            if w > 0:
+                t = scip.addVar(name=f"sq{j}", lb=0.0, ub=None, obj=1.0)
+                scip.addCons(t >= w * variables[j] * variables[j], name=f"sq{j}")
+        if off_diagonal.any():
+            z = scip.addVar(name="quad", lb=0.0, ub=None, obj=1.0)
+            expr = pyscipopt_quicksum(
+                0.5 * float(v) * variables[int(i)] * variables[int(j)]
+                for i, j, v in zip(p.row[off_diagonal], p.col[off_diagonal], p.data[off_diagonal])
+            )
+            scip.addCons(z >= expr, name="quad")
+        if model.constant:
+            scip.addObjoffset(model.constant)
+
+    def _add_warm_start(self, scip: Any, model: MIQPModel, variables: list[Any], x0: np.ndarray) -> None:
+        x0 = np.asarray(x0, float)
+        if x0.shape != (model.n_variables,):
+            raise ConfigError(f"backend 'scip': warm start has {x0.size} values, the model {model.n_variables}")
+        sol = scip.createPartialSol()
+        for j in np.flatnonzero(np.isfinite(x0)):
+            value = float(np.round(x0[j])) if model.binary[j] else float(x0[j])
+            scip.setSolVal(sol, variables[j], value)
+        scip.addSol(sol)
+
+    # ---- reading back ----------------------------------------------------------------
+    def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
+        raw = scip.getStatus()
+        n_solutions = scip.getNSols()
+        x = objective = None
+        if n_solutions > 0:
+            sol = scip.getBestSol()
+            x = np.array([scip.getSolVal(sol, v) for v in variables])
+            x[model.binary] = np.round(x[model.binary])
+            objective = float(scip.getSolObjVal(sol))
+        bound = float(scip.getDualbound())
+        if raw in _STATUS:
+            status = _STATUS[raw]
+        elif raw in _STOPPED:
+            status = Status.FEASIBLE if n_solutions else Status.NO_SOLUTION
+        else:
+            status = Status.ERROR
+        if status is Status.OPTIMAL and x is None:
+            status = Status.ERROR
+        return BackendResult(
+            status=status,
+            x=x,
+            objective=objective,
+            best_bound=bound if math.isfinite(bound) and abs(bound) < 1e19 else None,
+            gap=_gap(status, objective, bound),
+            wall_seconds=time.perf_counter() - start,
+            message=f"SCIP status {raw}",
+            nodes=int(scip.getNNodes()),
+            details={"scip_status": raw, "solutions": n_solutions, "solving_seconds": scip.getSolvingTime()},
+        )
+
+
+def _gap(status: Status, objective: float | None, bound: float) -> float | None:
+    """Relative gap of the incumbent; 0 for a proven optimum whose bound is unreadable."""
+    gap = relative_gap(objective, bound if abs(bound) < 1e19 else None)
+    if gap is None and status is Status.OPTIMAL:
+        return 0.0
+    return gap
+
+
+def pyscipopt_quicksum(terms: Any) -> Any:
+    """``pyscipopt.quicksum`` (imported late so that this module imports without SCIP)."""
+    import pyscipopt
+
+    return pyscipopt.quicksum(terms)
+
+
+@hookimpl
+def modcore_register_backends(registry) -> None:  # type: ignore[no-untyped-def]
+    """Register the SCIP backend."""
+    registry.add_backend(ScipBackend)
