@@ -17,8 +17,9 @@ import numpy as np
 
 from modcore.dynamics import LinearDynamics, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.errors import SceneError
 from modcore.model import MIQPModel
-from modcore.scene import Scene
+from modcore.scene import SCENE_TOLERANCE, Scene
 
 ROBOT_STATE = "robot_state"
 ROBOT_CONTROL = "robot_control"
@@ -72,6 +73,9 @@ def reachable_boxes(
 
     Interval arithmetic on ``x_{k+1} = A x_k + B u_k`` from the start, each step
     intersected with the state bounds; valid (implied) bounds for the model.
+    Where the intersection is empty no state is reachable (the scene is
+    infeasible); that component keeps the plain state bounds, so the model
+    stays well formed and the solver proves the infeasibility.
     """
     a, b = dynamics.matrices(tau)
     a_pos, a_neg = np.maximum(a, 0), np.minimum(a, 0)
@@ -87,12 +91,16 @@ def reachable_boxes(
             nxt_hi = _interval_matmul(a_pos, hi[k - 1], a_neg, lo[k - 1]) + _interval_matmul(b_pos, u_hi, b_neg, u_lo)
             lo[k] = np.maximum(nxt_lo, x_lo_bound)
             hi[k] = np.minimum(nxt_hi, x_hi_bound)
+            empty = lo[k] > hi[k]
+            if empty.any():
+                lo[k][empty] = np.broadcast_to(x_lo_bound, empty.shape)[empty]
+                hi[k][empty] = np.broadcast_to(x_hi_bound, empty.shape)[empty]
     return lo, hi
 
 
 def _interval_matmul(pos: np.ndarray, v1: np.ndarray, neg: np.ndarray, v2: np.ndarray) -> np.ndarray:
-    """``pos @ v1 + neg @ v2`` treating ``0 * inf`` as 0."""
-    return np.nan_to_num(_safe_dot(pos, v1) + _safe_dot(neg, v2), nan=0.0)
+    """``pos @ v1 + neg @ v2`` treating ``0 * inf`` as 0 (infinities stay infinite)."""
+    return np.nan_to_num(_safe_dot(pos, v1) + _safe_dot(neg, v2), nan=0.0, posinf=np.inf, neginf=-np.inf)
 
 
 def _safe_dot(m: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -113,6 +121,23 @@ def _add_dynamics_rows(
         model.add_rows(name, terms, 0.0, 0.0)
 
 
+def _check_start_in_bounds(
+    scene: Scene, dynamics: RobotDynamics, start: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
+) -> None:
+    """Refuse a start state outside the dynamics' state bounds (e.g. a start velocity above v_max)."""
+    low, high = bounds
+    outside = np.flatnonzero((start < low - SCENE_TOLERANCE) | (start > high + SCENE_TOLERANCE))
+    if outside.size:
+        j = int(outside[0])
+        key = "robot.start_state" if scene.robot.start_state is not None else "robot.start"
+        raise SceneError(
+            f"{dynamics.state_names[j]} = {start[j]:g} lies outside the {dynamics.name} state bounds "
+            f"[{low[j]:g}, {high[j]:g}]",
+            source=scene.source,
+            key=key,
+        )
+
+
 def build_model(
     scene: Scene,
     robot_dynamics: RobotDynamics,
@@ -126,8 +151,10 @@ def build_model(
 
     # Robot: states bounded by the scene and by reachability, start fixed, controls boxed.
     x1 = robot_dynamics.initial_state(scene.robot)
+    x_bounds = robot_dynamics.state_bounds(scene.robot)
+    _check_start_in_bounds(scene, robot_dynamics, x1, x_bounds)
     u_bounds = robot_dynamics.control_bounds(scene.robot)
-    r_lo, r_hi = reachable_boxes(robot_dynamics, tau, x1, robot_dynamics.state_bounds(scene.robot), u_bounds, T)
+    r_lo, r_hi = reachable_boxes(robot_dynamics, tau, x1, x_bounds, u_bounds, T)
     robot_state = model.add_variables(ROBOT_STATE, (T, robot_dynamics.state_dim), r_lo, r_hi)
     robot_control = model.add_variables(ROBOT_CONTROL, (T - 1, robot_dynamics.control_dim), *u_bounds)
     _add_dynamics_rows(model, "robot_dynamics", robot_dynamics, tau, robot_state, robot_control)

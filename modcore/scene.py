@@ -117,13 +117,25 @@ def _fail(scene: Scene, key: str, message: str) -> None:
     raise SceneError(message, source=scene.source, key=key)
 
 
+def _is_finite(value: int | float) -> bool:
+    """``math.isfinite`` that calls an int too large for a float not finite (instead of raising)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _check_finite(scene: Scene, key: str, value: object) -> None:
-    values: Iterable[object] = value if isinstance(value, (tuple, list)) else (value,)
+    """One finite number (a sequence of them is checked by :func:`_check_finite_all`)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(scene, key, f"must be a number, got {value!r}")
+    if not _is_finite(value):  # type: ignore[arg-type]
+        _fail(scene, key, f"must be finite, got {value!r}")
+
+
+def _check_finite_all(scene: Scene, key: str, values: Iterable[object]) -> None:
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            _fail(scene, key, f"must be a number, got {v!r}")
-        if not math.isfinite(v):  # type: ignore[arg-type]
-            _fail(scene, key, f"must be finite, got {v!r}")
+        _check_finite(scene, key, v)
 
 
 def _check_nonnegative(scene: Scene, key: str, value: float) -> None:
@@ -132,21 +144,27 @@ def _check_nonnegative(scene: Scene, key: str, value: float) -> None:
         _fail(scene, key, f"must be >= 0, got {value!r}")
 
 
+def _is_sequence(value: object, length: int | None = None) -> bool:
+    return isinstance(value, (tuple, list)) and (length is None or len(value) == length)
+
+
 def _check_interval(scene: Scene, key: str, interval: Interval) -> None:
-    if len(interval) != 2:
-        _fail(scene, key, f"must be [low, high], got {list(interval)!r}")
-    _check_finite(scene, key, tuple(interval))
+    if not _is_sequence(interval, 2):
+        _fail(scene, key, f"must be [low, high], got {interval!r}")
+    _check_finite_all(scene, key, interval)
     if interval[0] > interval[1]:
         _fail(scene, key, f"low {interval[0]!r} is above high {interval[1]!r}")
 
 
 def _check_point(scene: Scene, key: str, point: tuple[float, ...]) -> None:
-    if len(point) != 2:
-        _fail(scene, key, f"must be [x, y], got {list(point)!r}")
-    _check_finite(scene, key, tuple(point))
+    if not _is_sequence(point, 2):
+        _fail(scene, key, f"must be [x, y], got {point!r}")
+    _check_finite_all(scene, key, point)
 
 
 def _check_box(scene: Scene, key: str, box: Mapping[str, Interval], allowed: tuple[str, ...]) -> None:
+    if not isinstance(box, Mapping):
+        _fail(scene, key, f"must be a table of axis -> [low, high], got {box!r}")
     for axis, interval in box.items():
         if axis not in allowed:
             _fail(scene, f"{key}.{axis}", f"unknown axis; expected one of {', '.join(allowed)}")
@@ -191,7 +209,9 @@ def _validate_robot(scene: Scene) -> None:
     if robot.v_max is not None:
         _check_nonnegative(scene, "robot.v_max", robot.v_max)
     if robot.start_state is not None:
-        _check_finite(scene, "robot.start_state", tuple(robot.start_state))
+        if not _is_sequence(robot.start_state):
+            _fail(scene, "robot.start_state", f"must be a sequence of numbers, got {robot.start_state!r}")
+        _check_finite_all(scene, "robot.start_state", robot.start_state)
         if tuple(robot.start_state[:2]) != tuple(robot.start):
             _fail(scene, "robot.start_state", "its position must equal robot.start")
     if robot.bounds is not None:

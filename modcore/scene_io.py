@@ -23,6 +23,14 @@ _OBSTACLE_KEYS = {"name", "position", "radius", "s_max", "s_bounds", "bounds", "
 _MISSING = object()
 
 
+def _is_finite(value: int | float) -> bool:
+    """``math.isfinite`` that calls an int too large for a float not finite (instead of raising)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 class _Reader:
     """Typed access to one TOML table, raising SceneError with the key path."""
 
@@ -55,7 +63,7 @@ class _Reader:
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"must be a number, got {type(value).__name__} {value!r}")
-        if not math.isfinite(value):
+        if not _is_finite(value):
             raise self.fail(key, f"must be finite, got {value!r}")
         return float(value)
 
@@ -82,7 +90,7 @@ class _Reader:
         for item in value:
             if isinstance(item, bool) or not isinstance(item, (int, float)):
                 raise self.fail(key, f"must hold numbers only, got {item!r}")
-            if not math.isfinite(item):
+            if not _is_finite(item):
                 raise self.fail(key, f"must be finite, got {item!r}")
         return tuple(float(v) for v in value)
 

@@ -150,7 +150,11 @@ def verify(
     for name in ("objective", "J_r", "J_o"):
         claimed = getattr(result, name)
         actual = getattr(costs, name)
-        if claimed is not None and abs(claimed - actual) > cost_tolerance * max(1.0, abs(actual)):
+        if claimed is None:
+            continue
+        if isinstance(claimed, bool) or not isinstance(claimed, (int, float)):
+            failures.append(f"reported {name} {claimed!r} is not a number; the recomputed one is {actual:.8g}")
+        elif not abs(claimed - actual) <= cost_tolerance * max(1.0, abs(actual)):  # NaN fails too
             failures.append(f"reported {name} {claimed:.8g} differs from the recomputed {actual:.8g}")
     report.ok = not failures
     return report
@@ -173,6 +177,13 @@ def _shapes_ok(
         for name, states in (result.obstacles or {}).items():
             if np.shape(states) != (T, 3):
                 failures.append(f"obstacle {name!r} must have shape ({T}, 3), got {np.shape(states)}")
+    if failures:
+        return False
+    arrays = [("robot", robot), ("controls", controls)]
+    arrays += [(f"obstacle {name!r}", np.asarray(v, float)) for name, v in (result.obstacles or {}).items()]
+    for label, values in arrays:
+        if not np.all(np.isfinite(values)):
+            failures.append(f"{label} holds non-finite values (NaN or infinity)")
     return not failures
 
 
