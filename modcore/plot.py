@@ -17,13 +17,30 @@ from modcore.scene import Scene
 
 def plot_result(scene: Scene, result: Result, path: str | Path, title: str | None = None) -> None:
     """Write a PNG of ``result`` on ``scene`` to ``path``."""
+    plot_results(scene, [result], path, [title] if title else None)
+
+
+def plot_results(
+    scene: Scene, results: list[Result], path: str | Path, titles: list[str] | None = None
+) -> None:
+    """Write a PNG with one panel per result, side by side, to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(results), figsize=(6 * len(results), 5), dpi=120, squeeze=False)
+    for index, (ax, result) in enumerate(zip(axes[0], results)):
+        draw_result(ax, scene, result, titles[index] if titles else None)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def draw_result(ax, scene: Scene, result: Result, title: str | None = None) -> None:  # type: ignore[no-untyped-def]
+    """Draw ``result`` on matplotlib axes ``ax``."""
     from matplotlib.patches import Circle, FancyArrowPatch, Rectangle
 
-    fig, ax = plt.subplots(figsize=(8, 5), dpi=120)
     bounds = scene.robot.bounds or {}
     if "x" in bounds and "y" in bounds:
         (x0, x1), (y0, y1) = bounds["x"], bounds["y"]
@@ -61,6 +78,3 @@ def plot_result(scene: Scene, result: Result, path: str | Path, title: str | Non
     ax.legend(loc="upper right", fontsize=7)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
