@@ -69,44 +69,46 @@ def reachable_boxes(
     control_bounds: tuple[np.ndarray, np.ndarray],
     horizon: int,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-step boxes ``(T, nx)`` that hold every state the dynamics can reach.
+    """Per-step boxes that hold every state the dynamics can reach, shape ``(..., T, nx)``.
 
     Interval arithmetic on ``x_{k+1} = A x_k + B u_k`` from the start, each step
     intersected with the state bounds; valid (implied) bounds for the model.
-    Where the intersection is empty no state is reachable (the scene is
-    infeasible); that component keeps the plain state bounds, so the model
-    stays well formed and the solver proves the infeasibility.
+    ``start`` may be a batch ``(..., nx)`` (e.g. every obstacle at once), with
+    bounds broadcasting against it.  Where the intersection is empty no state
+    is reachable (the scene is infeasible); that component keeps the plain
+    state bounds, so the model stays well formed and the solver proves the
+    infeasibility.
     """
     a, b = dynamics.matrices(tau)
     a_pos, a_neg = np.maximum(a, 0), np.minimum(a, 0)
     b_pos, b_neg = np.maximum(b, 0), np.minimum(b, 0)
-    u_lo, u_hi = control_bounds
-    x_lo_bound, x_hi_bound = state_bounds
-    lo = np.empty((horizon, len(start)))
-    hi = np.empty((horizon, len(start)))
-    lo[0] = hi[0] = start
-    with np.errstate(invalid="ignore"):
-        for k in range(1, horizon):
-            nxt_lo = _interval_matmul(a_pos, lo[k - 1], a_neg, hi[k - 1]) + _interval_matmul(b_pos, u_lo, b_neg, u_hi)
-            nxt_hi = _interval_matmul(a_pos, hi[k - 1], a_neg, lo[k - 1]) + _interval_matmul(b_pos, u_hi, b_neg, u_lo)
-            lo[k] = np.maximum(nxt_lo, x_lo_bound)
-            hi[k] = np.minimum(nxt_hi, x_hi_bound)
-            empty = lo[k] > hi[k]
-            if empty.any():
-                lo[k][empty] = np.broadcast_to(x_lo_bound, empty.shape)[empty]
-                hi[k][empty] = np.broadcast_to(x_hi_bound, empty.shape)[empty]
+    start = np.asarray(start, float)
+    batch = start.shape[:-1]
+    u_lo, u_hi = (np.broadcast_to(np.asarray(u, float), batch + (b.shape[1],)) for u in control_bounds)
+    x_lo_bound, x_hi_bound = (np.broadcast_to(np.asarray(x, float), start.shape) for x in state_bounds)
+    # The control's contribution is the same at every step.
+    control_lo = _safe_dot(b_pos, u_lo) + _safe_dot(b_neg, u_hi)
+    control_hi = _safe_dot(b_pos, u_hi) + _safe_dot(b_neg, u_lo)
+    lo = np.empty(batch + (horizon, start.shape[-1]))
+    hi = np.empty_like(lo)
+    lo[..., 0, :] = hi[..., 0, :] = start
+    for k in range(1, horizon):
+        prev_lo, prev_hi = lo[..., k - 1, :], hi[..., k - 1, :]
+        nxt_lo = _safe_dot(a_pos, prev_lo) + _safe_dot(a_neg, prev_hi) + control_lo
+        nxt_hi = _safe_dot(a_pos, prev_hi) + _safe_dot(a_neg, prev_lo) + control_hi
+        step_lo = np.maximum(nxt_lo, x_lo_bound)
+        step_hi = np.minimum(nxt_hi, x_hi_bound)
+        empty = step_lo > step_hi
+        lo[..., k, :] = np.where(empty, x_lo_bound, step_lo)
+        hi[..., k, :] = np.where(empty, x_hi_bound, step_hi)
     return lo, hi
 
 
-def _interval_matmul(pos: np.ndarray, v1: np.ndarray, neg: np.ndarray, v2: np.ndarray) -> np.ndarray:
-    """``pos @ v1 + neg @ v2`` treating ``0 * inf`` as 0 (infinities stay infinite)."""
-    return np.nan_to_num(_safe_dot(pos, v1) + _safe_dot(neg, v2), nan=0.0, posinf=np.inf, neginf=-np.inf)
-
-
 def _safe_dot(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``v @ m.T`` over the last axis of ``v``, treating ``0 * inf`` as 0 (infinities stay)."""
     with np.errstate(invalid="ignore"):
-        products = np.where(m != 0, m * v[None, :], 0.0)
-    return products.sum(axis=1)
+        products = np.where(m != 0, m * v[..., None, :], 0.0)
+    return products.sum(axis=-1)
 
 
 def _add_dynamics_rows(
@@ -160,20 +162,16 @@ def build_model(
     _add_dynamics_rows(model, "robot_dynamics", robot_dynamics, tau, robot_state, robot_control)
 
     # Obstacles: same, one block for all of them.
-    o_lo = np.empty((n, T, obstacle_dynamics.state_dim))
-    o_hi = np.empty_like(o_lo)
     s_lo = np.empty((n, obstacle_dynamics.control_dim))
     s_hi = np.empty_like(s_lo)
+    x_lo = np.empty((n, obstacle_dynamics.state_dim))
+    x_hi = np.empty_like(x_lo)
+    o_start = np.empty_like(x_lo)
     for i, obstacle in enumerate(scene.obstacles):
         s_lo[i], s_hi[i] = obstacle_dynamics.control_bounds(obstacle)
-        o_lo[i], o_hi[i] = reachable_boxes(
-            obstacle_dynamics,
-            tau,
-            obstacle_dynamics.initial_state(obstacle),
-            obstacle_dynamics.state_bounds(obstacle),
-            (s_lo[i], s_hi[i]),
-            T,
-        )
+        x_lo[i], x_hi[i] = obstacle_dynamics.state_bounds(obstacle)
+        o_start[i] = obstacle_dynamics.initial_state(obstacle)
+    o_lo, o_hi = reachable_boxes(obstacle_dynamics, tau, o_start, (x_lo, x_hi), (s_lo, s_hi), T)
     obstacle_state = model.add_variables(OBSTACLE_STATE, (n, T, obstacle_dynamics.state_dim), o_lo, o_hi)
     obstacle_velocity = model.add_variables(
         OBSTACLE_VELOCITY, (n, T - 1, obstacle_dynamics.control_dim), s_lo[:, None, :], s_hi[:, None, :]
