@@ -141,6 +141,15 @@ class Result:
         for key in ("scene", "tau"):
             if key not in data:
                 raise ResultError(f"{source}: {key}: missing required key")
+        if not isinstance(data["scene"], str):
+            raise ResultError(f"{source}: scene: must be a string, got {data['scene']!r}")
+        for key in ("tau", "solve_seconds", "objective", "J_r", "J_o", "mip_gap", "best_bound"):
+            value = data.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise ResultError(f"{source}: {key}: must be a number or null, got {value!r}")
+        for key in ("slicing", "model", "verification", "extra"):
+            if key in data and not isinstance(data[key], dict):
+                raise ResultError(f"{source}: {key}: must be an object, got {type(data[key]).__name__}")
         result = cls(
             scene=data["scene"],
             status=status,

@@ -117,7 +117,7 @@ def _fail(scene: Scene, key: str, message: str) -> None:
     raise SceneError(message, source=scene.source, key=key)
 
 
-def _is_finite(value: int | float) -> bool:
+def is_finite_number(value: int | float) -> bool:
     """``math.isfinite`` that calls an int too large for a float not finite (instead of raising)."""
     try:
         return math.isfinite(value)
@@ -129,7 +129,7 @@ def _check_finite(scene: Scene, key: str, value: object) -> None:
     """One finite number (a sequence of them is checked by :func:`_check_finite_all`)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(scene, key, f"must be a number, got {value!r}")
-    if not _is_finite(value):  # type: ignore[arg-type]
+    if not is_finite_number(value):  # type: ignore[arg-type]
         _fail(scene, key, f"must be finite, got {value!r}")
 
 
@@ -145,7 +145,14 @@ def _check_nonnegative(scene: Scene, key: str, value: float) -> None:
 
 
 def _is_sequence(value: object, length: int | None = None) -> bool:
-    return isinstance(value, (tuple, list)) and (length is None or len(value) == length)
+    """True for a sized sequence (tuple, list, 1-d array), not a string or table, of ``length`` items."""
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__getitem__"):
+        return False
+    try:
+        size = len(value)  # type: ignore[arg-type]
+    except TypeError:
+        return False
+    return length is None or size == length
 
 
 def _check_interval(scene: Scene, key: str, interval: Interval) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Collection, Mapping
 
 from modcore.errors import SceneError
-from modcore.scene import AXES, ObstacleSpec, RobotSpec, Scene, Weights
+from modcore.scene import AXES, ObstacleSpec, RobotSpec, Scene, Weights, is_finite_number
 
 _TOP_KEYS = {"name", "horizon", "tau", "weights", "robot", "obstacles", "description"}
 _WEIGHT_KEYS = {"alpha_r", "alpha_o", "alpha_re"}
@@ -21,14 +21,6 @@ _ROBOT_KEYS = {"model", "radius", "start", "goal", "u_max", "v_max", "bounds", "
 _OBSTACLE_KEYS = {"name", "position", "radius", "s_max", "s_bounds", "bounds", "weight", "theta"}
 
 _MISSING = object()
-
-
-def _is_finite(value: int | float) -> bool:
-    """``math.isfinite`` that calls an int too large for a float not finite (instead of raising)."""
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
 
 
 class _Reader:
@@ -63,7 +55,7 @@ class _Reader:
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"must be a number, got {type(value).__name__} {value!r}")
-        if not _is_finite(value):
+        if not is_finite_number(value):
             raise self.fail(key, f"must be finite, got {value!r}")
         return float(value)
 
@@ -90,7 +82,7 @@ class _Reader:
         for item in value:
             if isinstance(item, bool) or not isinstance(item, (int, float)):
                 raise self.fail(key, f"must hold numbers only, got {item!r}")
-            if not _is_finite(item):
+            if not is_finite_number(item):
                 raise self.fail(key, f"must be finite, got {item!r}")
         return tuple(float(v) for v in value)
 

@@ -65,7 +65,7 @@ def build_registry(extra_plugins: Iterable[tuple[str, object]] = (), load_entry_
     for name, plugin in plugins:
         try:
             manager.register(plugin, name=name)
-        except ValueError as exc:
+        except (ValueError, pluggy.PluginValidationError) as exc:
             registry.broken.append(BrokenPlugin(name, f"cannot be registered: {exc}"))
     for name, plugin in plugins:
         if not manager.is_registered(plugin):
