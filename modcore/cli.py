@@ -73,6 +73,12 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--mip-gap", type=_nonnegative_float, help="relative gap at which to stop")
     solve.add_argument("--threads", type=_integer(1), help="solver threads")
     solve.add_argument("--seed", type=_integer(0), help="solver random seed")
+    solve.add_argument("--compare-exact", action="store_true", default=None,
+                       help="also solve unsliced in the same run and report epsilon, deltas and the bound")
+    solve.add_argument("--reference-objective", type=_positive_float,
+                       help="the known optimum J*, to report epsilon against")
+    solve.add_argument("--polish", action="store_true", default=None,
+                       help="re-solve the QP with the backend's binaries fixed (qpsolvers)")
     solve.add_argument("--config", help="config TOML naming backend, encoding, slicing and options")
     solve.add_argument("--json", help="write the result JSON here")
     solve.add_argument("--plot", help="write a PNG figure here")
@@ -91,6 +97,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     plugins = sub.add_parser("plugins", help="list installed plugins and their availability")
     plugins.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
+
+    check = sub.add_parser("check", help="run the conformance suite on an installed plugin")
+    check.add_argument("name", help="registered plugin name (see 'modcore plugins')")
+    check.add_argument("--kind", choices=("backend", "encoding", "slicing", "dynamics"),
+                       help="plugin kind, for a name registered under several kinds")
+    check.add_argument("--check", action="append", metavar="CHECK", dest="only",
+                       help="run only this check (name or base name; repeatable)")
+    check.add_argument("--expect-fail", action="append", default=[], metavar="CHECK=REASON",
+                       help="a check expected to fail, with the reason (repeatable)")
+    check.add_argument("--strict", action="store_true", help="a skipped check fails unless expected (CI)")
+    check.add_argument("--list", action="store_true", help="list the checks that apply, run nothing")
     return parser
 
 
@@ -134,6 +151,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         threads=args.threads,
         seed=args.seed,
         verbose=args.verbose,
+        compare_exact=args.compare_exact,
+        reference_objective=args.reference_objective,
+        polish=args.polish,
     )
     scene = _load_scene(args.scene)
     for target in (args.json, args.plot):
@@ -174,10 +194,31 @@ def _summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no
         lines.append("  " + Verification(**v).summary() if v else "  not verified")
     elif result.message:
         lines.append(f"  {result.message}")
+    lines += _slicing_lines(result)
     for target, label in ((args.json, "result"), (args.plot if result.has_solution else None, "figure")):
         if target:
             lines.append(f"  {label} written to {target}")
     return "\n".join(lines)
+
+
+def _slicing_lines(result) -> list[str]:  # type: ignore[no-untyped-def]
+    """Per-slice figures and epsilon of a sliced result, when there are any."""
+    extra = result.extra
+    lines = []
+    slices = extra.get("slices") or []
+    if slices:
+        lines.append("  slices: " + "; ".join(
+            f"{i + 1}: {s['status']} {s['solve_seconds']:.2f} s"
+            + (f", J_r {s['J_r']:.4g}, J_o {s['J_o']:.4g}" if s.get("J_r") is not None else "")
+            for i, s in enumerate(slices)))
+    if "epsilon" in extra:
+        line = f"  epsilon = {extra['epsilon']:.4g} against J* = {extra['J_star']:.6g} ({extra.get('J_star_status')})"
+        if "epsilon_bound" in extra:
+            m = len(extra.get("deltas", []))
+            line += (f"; bound m*delta_max/J* = {extra['epsilon_bound']:.4g} (m = {m}); "
+                     f"deltas " + ", ".join(f"{d:.4g}" for d in extra["deltas"]))
+        lines.append(line)
+    return lines
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
@@ -195,7 +236,8 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     report = verify(scene, result)
     if not args.quiet:
         print(f"{args.result}: {report.summary()}")
-        print(f"  J = {report.objective:.6g}  (J_r = {report.J_r:.6g}, J_o = {report.J_o:.6g}), recomputed")
+        if report.objective is not None:
+            print(f"  J = {report.objective:.6g}  (J_r = {report.J_r:.6g}, J_o = {report.J_o:.6g}), recomputed")
         if report.worst_between_steps:
             w = report.worst_between_steps
             print(f"  between steps (information): worst clearance {w['clearance']:+.4f} m "
@@ -235,7 +277,49 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     return EXIT_SOLVED
 
 
-_COMMANDS = {"solve": _cmd_solve, "verify": _cmd_verify, "plot": _cmd_plot, "plugins": _cmd_plugins}
+def _cmd_check(args: argparse.Namespace) -> int:
+    """Run the conformance suite on one installed plugin; print a table; 0 all passed, 1 a failure, 2 unknown."""
+    import shutil
+
+    from modcore.testing.harness import as_subject
+    from modcore.testing.suite import checks_for, run_checks
+
+    try:
+        subject = as_subject(args.name, args.kind)
+    except LookupError as exc:
+        print(f"modcore: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    expected = {}
+    for text in args.expect_fail:
+        name, sep, reason = text.partition("=")
+        if not sep or not name.strip() or not reason.strip():
+            print(f"modcore: error: --expect-fail {text!r}: write CHECK=REASON (a reason is required)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        expected[name.strip()] = reason.strip()
+    if args.list:
+        for item in checks_for(subject):
+            print(f"{item.name:<45} {item.description}")
+        return EXIT_SOLVED
+    total = len(checks_for(subject)) if args.only is None else len(args.only)
+    done = []
+
+    def progress(outcome) -> None:  # type: ignore[no-untyped-def]
+        done.append(outcome)
+        print(f"[{len(done)}/{total}] {outcome.name} {outcome.result.upper()} ({outcome.seconds:.1f} s)",
+              file=sys.stderr, flush=True)
+
+    try:
+        report = run_checks(subject, expected_failed_checks=expected, only=args.only, strict=args.strict,
+                            progress=progress)
+    except ValueError as exc:
+        print(f"modcore: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(report.table(width=max(100, shutil.get_terminal_size((120, 24)).columns)))
+    return EXIT_SOLVED if report.ok else EXIT_NO_SOLUTION
+
+
+_COMMANDS = {"solve": _cmd_solve, "verify": _cmd_verify, "plot": _cmd_plot, "plugins": _cmd_plugins,
+             "check": _cmd_check}
 
 
 if __name__ == "__main__":

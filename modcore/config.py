@@ -13,8 +13,13 @@ kind::
     threads = 1
     seed = 0
     verbose = false
+    compare_exact = false   # also solve unsliced and report epsilon against it
+    reference_objective = 12.3   # or give the known optimum J* (optional)
+    polish = false          # re-solve the QP with the backend's binaries fixed
+    polish_backend = "qpsolvers"
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
+    [polish_options]        # passed to the polish backend, e.g. solver = "highs"
     [encoding_options]
     [slicing_options]
 
@@ -48,6 +53,11 @@ class SolveConfig:
     backend_options: Mapping[str, Any] = field(default_factory=dict)
     encoding_options: Mapping[str, Any] = field(default_factory=dict)
     slicing_options: Mapping[str, Any] = field(default_factory=dict)
+    compare_exact: bool = False
+    reference_objective: float | None = None
+    polish: bool = False
+    polish_backend: str = "qpsolvers"
+    polish_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -57,12 +67,12 @@ class SolveConfig:
         return replace(self, **{k: v for k, v in overrides.items() if v is not None})
 
 
-_OPTION_TABLES = ("backend_options", "encoding_options", "slicing_options")
+_OPTION_TABLES = ("backend_options", "encoding_options", "slicing_options", "polish_options")
 
 
 def validate_config(config: SolveConfig, source: str = "config") -> None:
     """Refuse values of the wrong type or range, naming the key."""
-    for key in ("backend", "encoding", "slicing"):
+    for key in ("backend", "encoding", "slicing", "polish_backend"):
         value = getattr(config, key)
         if not isinstance(value, str) or not value:
             raise ConfigError(f"{source}: {key}: must be a plugin name, got {value!r}")
@@ -79,8 +89,13 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
         _number(source, "mip_gap", config.mip_gap)
         if config.mip_gap < 0:
             raise ConfigError(f"{source}: mip_gap: must be >= 0, got {config.mip_gap!r}")
-    if not isinstance(config.verbose, bool):
-        raise ConfigError(f"{source}: verbose: must be true or false, got {config.verbose!r}")
+    if config.reference_objective is not None:
+        _number(source, "reference_objective", config.reference_objective)
+        if config.reference_objective <= 0:
+            raise ConfigError(f"{source}: reference_objective: must be > 0 (the optimum J*), got {config.reference_objective!r}")
+    for key in ("verbose", "polish", "compare_exact"):
+        if not isinstance(getattr(config, key), bool):
+            raise ConfigError(f"{source}: {key}: must be true or false, got {getattr(config, key)!r}")
     for key in _OPTION_TABLES:
         if not isinstance(getattr(config, key), Mapping):
             raise ConfigError(f"{source}: {key}: must be a table")

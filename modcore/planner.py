@@ -10,21 +10,23 @@ reported as ``error`` with its arrays dropped, never as a success.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
 import numpy as np
 
-from modcore.backend import Backend, BackendResult, SolveOptions, Status, check_capabilities
+from modcore.backend import Backend, BackendResult, SolveOptions, Status, check_capabilities, relative_gap
 from modcore.config import SolveConfig
 from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionEncoding
 from modcore.errors import ModcoreError, PluginError, SceneError
 from modcore.formulation import OBSTACLE_STATE, OBSTACLE_VELOCITY, ROBOT_CONTROL, ROBOT_STATE, ROBOT_STEP, BuiltModel, build_model
 from modcore.plugin import PluginRegistry, default_registry
+from modcore.polish import keep_better, polish
 from modcore.result import Result
 from modcore.scene import Scene
-from modcore.slicing import SlicingStrategy
+from modcore.slicing import SlicingStrategy, epsilon_report
 from modcore.verify import verify
 
 
@@ -38,6 +40,9 @@ class Planner:
         self.encoding: CollisionEncoding = self._make("encoding", self.config.encoding, self.config.encoding_options)
         self.strategy: SlicingStrategy = self._make("slicing", self.config.slicing, self.config.slicing_options)
         self.obstacle_dynamics = self._dynamics(OBSTACLE_MODEL, ObstacleDynamics)
+        self.polisher: Backend | None = (
+            self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
+        )
         if self.strategy.needs_warm_start and not self.backend.capabilities.warm_start:
             raise PluginError(
                 f"slicing {self.strategy.name!r} needs a backend with warm start; "
@@ -61,11 +66,21 @@ class Planner:
 
     def robot_dynamics(self, scene: Scene) -> RobotDynamics:
         """The robot dynamics plugin the scene names (SceneError if unknown)."""
+        entry = self.registry.entries["dynamics"].get(scene.robot.model)
+        if entry is None or not issubclass(entry.cls, RobotDynamics):
+            models = [n for n, e in self.registry.entries["dynamics"].items() if issubclass(e.cls, RobotDynamics)]
+            raise SceneError(
+                f"unknown model {scene.robot.model!r}; installed: {', '.join(sorted(models)) or 'none'}",
+                source=scene.source,
+                key="robot.model",
+            )
         try:
             dynamics = self._dynamics(scene.robot.model, RobotDynamics)
-        except PluginError as exc:
-            raise SceneError(str(exc).replace("dynamics ", "", 1), source=scene.source, key="robot.model") from None
-        dynamics.initial_state(scene.robot)  # checks start_state's length
+            dynamics.initial_state(scene.robot)  # checks start_state's length
+        except (PluginError, SceneError) as exc:
+            reason = exc.reason if isinstance(exc, SceneError) else str(exc)
+            key = exc.key if isinstance(exc, SceneError) and exc.key else "robot.model"
+            raise SceneError(reason, source=scene.source, key=key) from None
         return dynamics
 
     def build(self, scene: Scene) -> BuiltModel:
@@ -88,7 +103,19 @@ class Planner:
         result.solve_seconds = result.solve_seconds or time.perf_counter() - start
         result.recompute_costs(scene, dynamics)
         self._verify_into(scene, result, dynamics)
+        if result.has_solution and (self.config.compare_exact or self.config.reference_objective is not None):
+            self._attach_epsilon(scene, result, dynamics)
         return result
+
+    def _attach_epsilon(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
+        """Add ``epsilon`` (and with ``compare_exact`` the deltas and the bound) to ``result.extra``."""
+        exact = None
+        if self.config.compare_exact:
+            exact = self.solve_window(scene)
+            result.extra["J_star_seconds"] = exact.solve_seconds
+        lengths = result.slicing.get("lengths") or [scene.horizon - 1]
+        report = epsilon_report(scene, result, lengths, dynamics, exact, self.config.reference_objective)
+        result.extra.update(report)
 
     def solve_window(self, scene: Scene, time_limit: float | None = None, warm_start: Result | None = None) -> Result:
         """Solve ``scene`` exactly (no slicing) with the configured backend and encoding."""
@@ -106,6 +133,9 @@ class Planner:
         )
         check_capabilities(self.backend, built.model, options, self.encoding.requires)
         backend_result = self._call_backend(built, options)
+        polish_record = None
+        if self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None:
+            backend_result, polish_record = self._polish(built, backend_result, options)
         result = Result(
             scene=scene.name,
             status=backend_result.status,
@@ -128,6 +158,8 @@ class Planner:
             result.extra["backend"] = backend_result.details
         if backend_result.nodes is not None:
             result.extra["nodes"] = backend_result.nodes
+        if polish_record is not None:
+            result.extra["polish"] = polish_record
         if result.status.has_solution:
             if backend_result.x is None or np.shape(backend_result.x) != (built.model.n_variables,):
                 result.status = Status.ERROR
@@ -142,6 +174,27 @@ class Planner:
                     result.extra["backend_objective"] = backend_result.objective
         self._verify_into(scene, result, dynamics)
         return result
+
+    def _polish(self, built: BuiltModel, outcome: BackendResult, options: SolveOptions) -> tuple[BackendResult, dict[str, Any]]:
+        """The ``polish = true`` step: re-solve with the backend's binaries fixed; keep it only if no worse."""
+        assert self.polisher is not None and outcome.x is not None
+        x = np.asarray(outcome.x, float)
+        polished = polish(built.model, x, self.polisher, options)
+        kept = keep_better(built.model, x, polished)
+        record = {
+            "backend": self.polisher.name,
+            "status": polished.status.value,
+            "objective_before": built.model.objective_value(x),
+            "objective_after": polished.objective,
+            "kept": kept,
+            "seconds": polished.wall_seconds,
+            "message": polished.message,
+        }
+        seconds = outcome.wall_seconds + polished.wall_seconds
+        if not kept:
+            return dataclasses.replace(outcome, wall_seconds=seconds), record
+        gap = relative_gap(polished.objective, outcome.best_bound) if outcome.best_bound is not None else outcome.gap
+        return dataclasses.replace(outcome, x=polished.x, objective=polished.objective, gap=gap, wall_seconds=seconds), record
 
     def _call_backend(self, built: BuiltModel, options: SolveOptions) -> BackendResult:
         """Run the backend; an exception from it becomes an ``error`` result, not a crash."""

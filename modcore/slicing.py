@@ -15,7 +15,9 @@ from typing import Any, ClassVar, Protocol, Sequence
 
 import numpy as np
 
+from modcore.costs import Costs, step_costs
 from modcore.dynamics import RobotDynamics
+from modcore.backend import Status
 from modcore.options import Configurable
 from modcore.result import Result
 from modcore.scene import AXES, Scene
@@ -103,3 +105,138 @@ def join_trajectories(parts: Sequence[Result]) -> tuple[np.ndarray, np.ndarray, 
         for n in names
     }
     return robot, controls, obstacles
+
+
+def _committed(part: Result, transitions: int) -> Result:
+    """The first ``transitions`` transitions of a window's result (the part that is kept)."""
+    return dataclasses.replace(
+        part,
+        robot=part.robot[: transitions + 1],  # type: ignore[index]
+        controls=part.controls[:transitions],  # type: ignore[index]
+        obstacles={n: v[: transitions + 1] for n, v in (part.obstacles or {}).items()},
+    )
+
+
+def solve_in_windows(
+    scene: Scene,
+    windows: Sequence[tuple[int, int, float | None]],
+    solver: WindowSolver,
+    message: str,
+) -> Result:
+    """Solve consecutive windows ``(solved transitions, kept transitions, time limit)`` and join them.
+
+    Each window starts where the kept part of the previous one ended and has
+    the goal(-tracking) term on its last position; the kept parts must cover
+    the ``T - 1`` transitions.  The joined result is ``feasible`` (never
+    ``optimal``); ``extra["slices"]`` describes every window, with its share of
+    the full objective (tracking terms excluded).
+    """
+    if sum(kept for _, kept, _ in windows) != scene.horizon - 1:
+        raise ValueError("the kept parts of the windows must cover the T - 1 transitions")
+    dynamics = solver.robot_dynamics(scene)
+    robot_state = dynamics.initial_state(scene.robot)
+    obstacle_states = np.array([o.start_state for o in scene.obstacles], float).reshape(len(scene.obstacles), 3)
+    parts: list[Result] = []
+    records: list[dict[str, Any]] = []
+    for index, (solved, kept, time_limit) in enumerate(windows):
+        window = sub_scene(scene, solved + 1, robot_state, obstacle_states)
+        part = solver.solve_window(window, time_limit=time_limit)
+        records.append(
+            {
+                "transitions": kept,
+                "window": solved,
+                "status": part.status.value,
+                "J_window": part.objective,
+                "solve_seconds": part.solve_seconds,
+                "mip_gap": part.mip_gap,
+            }
+        )
+        if not part.has_solution:
+            status = Status.ERROR if part.status is Status.ERROR else Status.NO_SOLUTION
+            return Result(
+                scene=scene.name,
+                status=status,
+                backend=part.backend,
+                encoding=part.encoding,
+                slicing={"lengths": [k for _, k, _ in windows]},
+                tau=scene.tau,
+                solve_seconds=sum(r["solve_seconds"] for r in records),
+                robot_model=scene.robot.model,
+                message=f"window {index + 1} of {len(windows)} ended {part.status.value}: {part.message}",
+                extra={"slices": records},
+            )
+        kept_part = _committed(part, kept)
+        parts.append(kept_part)
+        robot_state = kept_part.robot[-1]  # type: ignore[index]
+        obstacle_states = kept_part.obstacle_array(window)[:, -1]
+    robot, controls, obstacles = join_trajectories(parts)
+    result = Result(
+        scene=scene.name,
+        status=Status.FEASIBLE,
+        backend=parts[0].backend,
+        encoding=parts[0].encoding,
+        slicing={"lengths": [k for _, k, _ in windows]},
+        tau=scene.tau,
+        solve_seconds=sum(r["solve_seconds"] for r in records),
+        robot=robot,
+        controls=controls,
+        obstacles=obstacles,
+        robot_model=scene.robot.model,
+        message=message,
+        extra={"slices": records},
+    )
+    result.recompute_costs(scene, dynamics)
+    for record, share in zip(records, slice_costs(scene, result, result.slicing["lengths"], dynamics)):
+        record.update({"J": share.objective, "J_r": share.J_r, "J_o": share.J_o})
+    return result
+
+
+def slice_costs(scene: Scene, result: Result, lengths: Sequence[int], dynamics: RobotDynamics) -> list[Costs]:
+    """Each slice's share of the full objective ``J`` (goal term in the last; tracking terms excluded).
+
+    The shares of a trajectory over the same ``lengths`` add up to its ``J``;
+    for the exact optimum they are the paper's ``J*_{(i-1)T'+1 -> iT'}``.
+    """
+    steps = step_costs(scene, result.robot, result.obstacle_array(scene), dynamics.pose_indices, dynamics.position_indices)
+    shares, begin = [], 0
+    for index, length in enumerate(lengths):
+        shares.append(steps.totals(scene, slice(begin, begin + length), with_goal=index == len(lengths) - 1))
+        begin += length
+    return shares
+
+
+def epsilon_report(
+    scene: Scene,
+    sliced: Result,
+    lengths: Sequence[int],
+    dynamics: RobotDynamics,
+    exact: Result | None = None,
+    reference_objective: float | None = None,
+) -> dict[str, Any]:
+    """The paper's quality figures of a sliced result against the unsliced optimum ``J*``.
+
+    ``epsilon = (J^s - J*) / J*``; with the exact trajectory also the per-slice
+    deviations ``delta_i = J^s_i - J*_i`` and the bound ``m delta_max / J*``
+    (``epsilon <= bound``).  ``J*`` comes from ``exact`` (its status says
+    whether it is proven) or from ``reference_objective``.
+    """
+    report: dict[str, Any] = {"J_s": sliced.objective}
+    shares = slice_costs(scene, sliced, lengths, dynamics)
+    report["slice_costs"] = [{"J": c.objective, "J_r": c.J_r, "J_o": c.J_o} for c in shares]
+    j_star = reference_objective
+    if exact is not None and exact.has_solution:
+        j_star = exact.objective
+        report["J_star_status"] = exact.status.value
+        report["J_star_moved"] = exact.moved_obstacles()
+        optimum = slice_costs(scene, exact, lengths, dynamics)
+        deltas = [s.objective - o.objective for s, o in zip(shares, optimum)]
+        report["J_star_slices"] = [o.objective for o in optimum]
+        report["deltas"] = deltas
+        if j_star:
+            report["epsilon_bound"] = len(lengths) * max(deltas) / j_star
+    elif reference_objective is not None:
+        report["J_star_status"] = "given"
+    if j_star is not None and sliced.objective is not None and j_star > 0:
+        report["J_star"] = j_star
+        report["epsilon"] = (sliced.objective - j_star) / j_star
+    return report

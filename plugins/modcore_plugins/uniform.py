@@ -9,11 +9,20 @@ the exact, unsliced solve.  The time limit, if any, is shared equally.
 
 from __future__ import annotations
 
-from modcore.backend import Status
-from modcore.result import Result
 from modcore.plugin import hookimpl
+from modcore.result import Result
 from modcore.scene import Scene
-from modcore.slicing import SlicingStrategy, WindowSolver, join_trajectories, split_transitions, sub_scene
+from modcore.slicing import SlicingStrategy, WindowSolver, solve_in_windows, split_transitions
+
+
+def solve_uniform(scene: Scene, slices: int, solver: WindowSolver, time_limit: float | None) -> Result:
+    """Uniform slicing of ``scene`` into ``slices`` parts within ``time_limit`` seconds in all."""
+    if slices == 1:
+        return solver.solve_window(scene, time_limit=time_limit)
+    lengths = split_transitions(scene.horizon - 1, slices)
+    per_slice = None if time_limit is None else time_limit / slices
+    windows = [(length, length, per_slice) for length in lengths]
+    return solve_in_windows(scene, windows, solver, f"{slices} slices solved in turn; optimality not proven")
 
 
 class UniformSlicing(SlicingStrategy):
@@ -23,80 +32,7 @@ class UniformSlicing(SlicingStrategy):
     description = "the paper's horizon slicing: m equal slices solved in turn (m = 1: exact)"
 
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
-        if slices == 1:
-            return solver.solve_window(scene)
-        lengths = split_transitions(scene.horizon - 1, slices)
-        per_slice_limit = None if solver.time_limit is None else solver.time_limit / slices
-        parts: list[Result] = []
-        window = scene
-        robot_state = None
-        for index, length in enumerate(lengths):
-            if parts:
-                last = parts[-1]
-                obstacle_states = last.obstacle_array(scene)[:, -1]
-                window = sub_scene(scene, length + 1, last.robot[-1], obstacle_states)  # type: ignore[index]
-            else:
-                window = sub_scene(scene, length + 1, _start_state(solver, scene), _start_obstacles(scene))
-            part = solver.solve_window(window, time_limit=per_slice_limit)
-            parts.append(part)
-            if not part.has_solution:
-                return _failed(scene, parts, index)
-        robot, controls, obstacles = join_trajectories(parts)
-        first = parts[0]
-        return Result(
-            scene=scene.name,
-            status=Status.FEASIBLE,
-            backend=first.backend,
-            encoding=first.encoding,
-            slicing={"lengths": lengths},
-            tau=scene.tau,
-            solve_seconds=sum(p.solve_seconds for p in parts),
-            robot=robot,
-            controls=controls,
-            obstacles=obstacles,
-            robot_model=scene.robot.model,
-            message=f"{slices} slices solved in turn; optimality not proven",
-            extra={"slices": [_slice_summary(p, n) for p, n in zip(parts, lengths)]},
-        )
-
-
-def _start_state(solver: WindowSolver, scene: Scene):  # type: ignore[no-untyped-def]
-    return solver.robot_dynamics(scene).initial_state(scene.robot)  # type: ignore[attr-defined]
-
-
-def _start_obstacles(scene: Scene):  # type: ignore[no-untyped-def]
-    import numpy as np
-
-    return np.array([o.start_state for o in scene.obstacles], float).reshape(len(scene.obstacles), 3)
-
-
-def _slice_summary(part: Result, transitions: int) -> dict[str, object]:
-    return {
-        "transitions": transitions,
-        "status": part.status.value,
-        "objective": part.objective,
-        "J_r": part.J_r,
-        "J_o": part.J_o,
-        "solve_seconds": part.solve_seconds,
-        "mip_gap": part.mip_gap,
-    }
-
-
-def _failed(scene: Scene, parts: list[Result], index: int) -> Result:
-    last = parts[-1]
-    status = Status.ERROR if last.status is Status.ERROR else Status.NO_SOLUTION
-    return Result(
-        scene=scene.name,
-        status=status,
-        backend=last.backend,
-        encoding=last.encoding,
-        slicing={},
-        tau=scene.tau,
-        solve_seconds=sum(p.solve_seconds for p in parts),
-        robot_model=scene.robot.model,
-        message=f"slice {index + 1} ended {last.status.value}: {last.message}",
-        extra={"slices": [_slice_summary(p, 0) for p in parts]},
-    )
+        return solve_uniform(scene, slices, solver, solver.time_limit)
 
 
 @hookimpl

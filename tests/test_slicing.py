@@ -1,0 +1,164 @@
+"""Horizon slicing: the split, uniform, receding and warm-started exact strategies, epsilon."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import modcore
+from modcore.backend import Capabilities
+from modcore.errors import ConfigError, PluginError
+from modcore.plugin import hookimpl
+from modcore.plugin.manager import build_registry
+from modcore.slicing import split_transitions
+from modcore_plugins.receding import receding_schedule
+from modcore_plugins.scip import ScipBackend
+
+from conftest import go_around_scene
+
+
+@pytest.mark.parametrize(
+    ("transitions", "slices", "lengths"),
+    [(39, 1, [39]), (39, 2, [20, 19]), (39, 4, [10, 10, 10, 9]), (5, 5, [1, 1, 1, 1, 1]), (10, 3, [4, 3, 3])],
+)
+def test_split_transitions_is_even_with_the_extra_ones_first(transitions: int, slices: int, lengths: list[int]) -> None:
+    assert split_transitions(transitions, slices) == lengths
+
+
+@pytest.mark.parametrize("slices", [0, 6])
+def test_split_transitions_refuses_impossible_slice_counts(slices: int) -> None:
+    with pytest.raises(ValueError, match="between 1 and 5"):
+        split_transitions(5, slices)
+
+
+def test_receding_schedule_keeps_commit_steps_and_finishes_the_horizon() -> None:
+    assert receding_schedule(11, 6, 3) == [(6, 3), (6, 3), (5, 5)]
+    assert receding_schedule(4, 10, 5) == [(4, 4)]
+    assert sum(kept for _, kept in receding_schedule(29, 8, 3)) == 29
+
+
+@pytest.fixture(scope="module")
+def scene() -> modcore.Scene:
+    return go_around_scene()
+
+
+@pytest.fixture(scope="module")
+def exact(scene: modcore.Scene) -> modcore.Result:
+    result = modcore.solve(scene, time_limit=60)
+    assert result.status is modcore.Status.OPTIMAL
+    return result
+
+
+def _assert_continuous_and_verified(scene: modcore.Scene, result: modcore.Result) -> None:
+    assert result.robot.shape[0] == scene.horizon
+    assert modcore.verify(scene, result).ok
+    # Joined slices share their boundary states: dynamics hold across every boundary.
+    steps = np.diff(result.robot[:, :2], axis=0)
+    assert np.allclose(steps, scene.tau * result.controls[:, :2], atol=1e-5)
+
+
+@pytest.mark.solver
+def test_uniform_with_one_slice_is_the_exact_solve(scene: modcore.Scene, exact: modcore.Result) -> None:
+    result = modcore.solve(scene, slices=1, time_limit=60)
+    assert result.status is modcore.Status.OPTIMAL
+    assert result.objective == pytest.approx(exact.objective, rel=1e-6)
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("slices", [2, 3])
+def test_uniform_reports_feasible_epsilon_and_the_paper_bound(
+    scene: modcore.Scene, exact: modcore.Result, slices: int
+) -> None:
+    result = modcore.solve(scene, slices=slices, time_limit=60, compare_exact=True)
+    assert result.status is modcore.Status.FEASIBLE
+    _assert_continuous_and_verified(scene, result)
+    extra = result.extra
+    assert extra["J_star"] == pytest.approx(exact.objective, rel=1e-6)
+    assert result.objective >= exact.objective - 1e-6
+    assert extra["epsilon"] == pytest.approx((result.objective - exact.objective) / exact.objective, rel=1e-6)
+    # Slice shares add up to J^s and to J*; the bound holds and epsilon < m.
+    assert sum(s["J"] for s in extra["slices"]) == pytest.approx(result.objective, rel=1e-9)
+    assert sum(extra["J_star_slices"]) == pytest.approx(exact.objective, rel=1e-6)
+    assert extra["epsilon"] <= extra["epsilon_bound"] + 1e-9
+    assert extra["epsilon"] < slices
+    assert [s["transitions"] for s in extra["slices"]] == split_transitions(scene.horizon - 1, slices)
+    assert result.slicing == {"strategy": "uniform", "m": slices, "lengths": split_transitions(scene.horizon - 1, slices)}
+
+
+@pytest.mark.solver
+def test_receding_is_continuous_verified_and_no_better_than_exact(scene: modcore.Scene, exact: modcore.Result) -> None:
+    config = modcore.SolveConfig(slicing="receding", slicing_options={"window": 4, "commit": 2}, time_limit=60)
+    result = modcore.Planner(config).solve(scene)
+    assert result.status is modcore.Status.FEASIBLE
+    _assert_continuous_and_verified(scene, result)
+    assert result.objective >= exact.objective - 1e-6
+    lengths = result.slicing["lengths"]
+    assert sum(lengths) == scene.horizon - 1
+    assert result.slicing["m"] == len(lengths) == len(result.extra["slices"])
+
+
+def test_receding_refuses_a_commit_longer_than_its_window() -> None:
+    with pytest.raises(ConfigError, match="commit <= window"):
+        modcore.Planner(modcore.SolveConfig(slicing="receding", slicing_options={"window": 3, "commit": 4}))
+
+
+@pytest.mark.solver
+def test_warmstart_proves_the_exact_optimum_from_the_sliced_incumbent(scene: modcore.Scene, exact: modcore.Result) -> None:
+    result = modcore.solve(scene, slicing="warmstart", slices=2, time_limit=60)
+    assert result.status is modcore.Status.OPTIMAL
+    assert result.objective == pytest.approx(exact.objective, rel=1e-5)
+    warm = result.slicing["warm_start"]
+    assert warm["slices"] == 2 and warm["status"] == "feasible"
+    assert warm["objective"] >= result.objective - 1e-6
+
+
+class _NoWarmStartScip(ScipBackend):
+    name = "scip_cold"
+    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False)
+
+
+class _ColdPlugin:
+    @hookimpl
+    def modcore_register_backends(self, registry) -> None:  # type: ignore[no-untyped-def]
+        registry.add_backend(_NoWarmStartScip)
+
+
+def test_warmstart_is_refused_for_a_backend_without_warm_start() -> None:
+    registry = build_registry(extra_plugins=[("cold", _ColdPlugin())])
+    with pytest.raises(PluginError, match="needs a backend with warm start.*scip_cold"):
+        modcore.Planner(modcore.SolveConfig(backend="scip_cold", slicing="warmstart"), registry)
+
+
+@pytest.mark.solver
+def test_reference_objective_gives_epsilon_without_a_second_solve(scene: modcore.Scene, exact: modcore.Result) -> None:
+    result = modcore.solve(scene, slices=2, time_limit=60, reference_objective=exact.objective)
+    assert result.extra["J_star_status"] == "given"
+    assert result.extra["epsilon"] == pytest.approx((result.objective - exact.objective) / exact.objective)
+    assert "epsilon_bound" not in result.extra and "J_star_seconds" not in result.extra
+
+
+@pytest.mark.solver
+def test_fig2_counterexample_exact_moves_c_sliced_moves_a_and_b(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The paper's Fig. 2: unsliced moves C (~3 units); m = 2 moves A and B (~2 each, ~4 in all)."""
+    from modcore.cli import main
+
+    out = tmp_path / "fig2_m2.json"
+    code = main(["solve", "examples/scenes/fig2.toml", "--slices", "2", "--compare-exact",
+                 "--time-limit", "300", "--json", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["status"] == "feasible"
+    moved = {n: float(np.hypot(d[0], d[1])) for n, d in data["displacements"].items() if np.hypot(d[0], d[1]) > 1e-3}
+    assert set(moved) == {"A", "B"}
+    assert moved["A"] == pytest.approx(2.0, abs=0.05) and moved["B"] == pytest.approx(2.0, abs=0.05)
+    extra = data["extra"]
+    assert extra["J_star_status"] == "optimal"
+    assert extra["J_star_moved"] == ["C"]
+    assert extra["epsilon"] > 0
+    assert extra["epsilon"] <= extra["epsilon_bound"]
+    # epsilon < m holds here; the paper's bound itself need not be below m (delta_max may exceed J*).
+    assert extra["epsilon"] < 2
+    assert "epsilon =" in printed and "bound m*delta_max/J*" in printed
