@@ -50,7 +50,9 @@ class Capabilities:
     exact
         Solves the model as given; False for a discretised approximation.
     indicator
-        Takes indicator constraints (for encodings that need them).
+        Takes indicator rows (``model.row_indicator``; for encodings that need them).
+    lazy
+        Adds lazy rows on demand (a constraint handler); others add them up front.
     tolerance
         Relative objective tolerance it promises against the true optimum.
     """
@@ -60,12 +62,15 @@ class Capabilities:
     warm_start: bool = False
     exact: bool = True
     indicator: bool = False
+    lazy: bool = False
     tolerance: float = 1e-4
 
     def features(self) -> frozenset[str]:
         """Names of the supported features, as encodings' ``requires`` name them."""
         return frozenset(
-            name for name in ("binary", "quadratic_objective", "warm_start", "indicator") if getattr(self, name)
+            name
+            for name in ("binary", "quadratic_objective", "warm_start", "indicator", "lazy")
+            if getattr(self, name)
         )
 
 
@@ -139,6 +144,8 @@ def check_capabilities(
         wanted.append(f"binary variables ({model.n_binaries} in this model)")
     if model.has_quadratic_objective and not caps.quadratic_objective:
         wanted.append("a quadratic objective")
+    if model.has_indicators and not caps.indicator:
+        wanted.append("indicator constraints")
     if options.warm_start is not None and not caps.warm_start:
         wanted.append("a warm start")
     for feature in sorted(needs - caps.features()):

@@ -3,6 +3,12 @@
     minimise    0.5 x' P x + q' x + c
     subject to  l <= A x <= u,   lb <= x <= ub,   x_j integer in {0, 1} where binary[j]
 
+A row may be an *indicator* row (it must hold only when a given binary takes
+a given value; backends declare ``Capabilities.indicator`` to take them) and
+may be *lazy* (a hint that few of its rows will bind: a backend may add them
+on demand, e.g. from a constraint handler, or simply up front; the problem
+is the same either way).
+
 Variables are added in named blocks (numpy index arrays of any shape), rows in
 named groups, both vectorised: a row group is a list of ``(coefficient,
 variable index)`` terms broadcast to the same length, so one call adds
@@ -28,6 +34,8 @@ class RowGroup:
     name: str
     start: int
     count: int
+    lazy: bool = False
+    indicator: bool = False
 
 
 @dataclass
@@ -50,6 +58,9 @@ class MIQPModel:
     _rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
     _row_l: list[np.ndarray] = field(default_factory=list, repr=False)
     _row_u: list[np.ndarray] = field(default_factory=list, repr=False)
+    _row_lazy: list[np.ndarray] = field(default_factory=list, repr=False)
+    _row_ind_var: list[np.ndarray] = field(default_factory=list, repr=False)
+    _row_ind_val: list[np.ndarray] = field(default_factory=list, repr=False)
     _m: int = 0
     _p_terms: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
     _q_terms: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
@@ -131,18 +142,25 @@ class MIQPModel:
         terms: Iterable[tuple[ArrayLike, np.ndarray]],
         lower: ArrayLike = -np.inf,
         upper: ArrayLike = np.inf,
+        *,
+        lazy: bool = False,
+        indicator: tuple[np.ndarray, ArrayLike] | None = None,
     ) -> RowGroup:
         """Add rows ``lower <= sum_t coef_t * x[index_t] <= upper``.
 
         Every term is ``(coefficient, variable index)``; both broadcast to the
         common row count, so row ``r`` reads
         ``sum_t coef_t[r] * x[index_t[r]]``.  Zero coefficients are dropped.
+        ``indicator=(binary_index, value)`` makes row ``r`` hold only when
+        ``x[binary_index[r]] == value[r]``; ``lazy`` marks the rows as lazy.
         """
         terms = [(np.asarray(c, float), np.asarray(i)) for c, i in terms]
         shapes = [np.broadcast(c, i).shape for c, i in terms] + [np.shape(lower), np.shape(upper)]
+        if indicator is not None:
+            shapes += [np.shape(indicator[0]), np.shape(indicator[1])]
         count = int(np.prod(np.broadcast_shapes(*shapes), dtype=int))
         if count == 0:
-            group = RowGroup(name, self._m, 0)
+            group = RowGroup(name, self._m, 0, lazy, indicator is not None)
         else:
             full = np.broadcast_shapes(*shapes)
             rows_local = np.arange(count)
@@ -158,16 +176,61 @@ class MIQPModel:
                 self._rows.append((np.concatenate(all_r), np.concatenate(all_c), np.concatenate(all_v)))
             self._row_l.append(np.broadcast_to(np.asarray(lower, float), full).reshape(-1).copy())
             self._row_u.append(np.broadcast_to(np.asarray(upper, float), full).reshape(-1).copy())
-            group = RowGroup(name, self._m, count)
+            self._row_lazy.append(np.full(count, bool(lazy)))
+            if indicator is None:
+                self._row_ind_var.append(np.full(count, -1, dtype=np.int64))
+                self._row_ind_val.append(np.zeros(count))
+            else:
+                binary_index = np.broadcast_to(np.asarray(indicator[0]), full).reshape(-1).astype(np.int64)
+                if not np.all(self.binary[binary_index]):
+                    raise ValueError(f"row group {name!r}: an indicator variable is not binary")
+                self._row_ind_var.append(binary_index)
+                self._row_ind_val.append(np.broadcast_to(np.asarray(indicator[1], float), full).reshape(-1).copy())
+            group = RowGroup(name, self._m, count, lazy, indicator is not None)
             self._m += count
         if name in self.row_groups:
             previous = self.row_groups[name]
-            if previous.start + previous.count != group.start:
-                raise ValueError(f"row group {name!r} exists already and is not contiguous")
-            group = RowGroup(name, previous.start, previous.count + group.count)
+            if previous.start + previous.count != group.start or (previous.lazy, previous.indicator) != (
+                group.lazy,
+                group.indicator,
+            ):
+                raise ValueError(f"row group {name!r} exists already and is not contiguous or of the same kind")
+            group = RowGroup(name, previous.start, previous.count + group.count, lazy, indicator is not None)
         self.row_groups[name] = group
         self._cache.clear()
         return group
+
+    @property
+    def row_lazy(self) -> np.ndarray:
+        """Boolean mask of the lazy rows."""
+        return self._cached("lazy", lambda: np.concatenate(self._row_lazy) if self._row_lazy else np.zeros(0, bool))
+
+    @property
+    def row_indicator(self) -> np.ndarray:
+        """For every row, the index of its indicator binary, or -1 for a plain row."""
+        return self._cached(
+            "ind", lambda: np.concatenate(self._row_ind_var) if self._row_ind_var else np.zeros(0, np.int64)
+        )
+
+    @property
+    def row_indicator_value(self) -> np.ndarray:
+        """For every indicator row, the binary value at which it must hold (0 or 1)."""
+        return self._cached("indval", lambda: np.concatenate(self._row_ind_val) if self._row_ind_val else np.zeros(0))
+
+    @property
+    def has_indicators(self) -> bool:
+        """True when some row is an indicator row."""
+        return bool(np.any(self.row_indicator >= 0))
+
+    def active_rows(self, x: np.ndarray) -> np.ndarray:
+        """Mask of the rows that must hold at ``x``: plain rows and indicator rows whose binary is on."""
+        ind = self.row_indicator
+        active = ind < 0
+        if not active.all():
+            x = np.asarray(x, float)
+            on = np.round(x[np.maximum(ind, 0)]) == self.row_indicator_value
+            active = active | ((ind >= 0) & on)
+        return active
 
     @property
     def n_rows(self) -> int:
@@ -277,7 +340,10 @@ class MIQPModel:
         worst = 0.0
         if self._m:
             ax = self.A @ x
-            worst = max(worst, float(np.max(self.row_lower - ax, initial=0.0)), float(np.max(ax - self.row_upper, initial=0.0)))
+            active = self.active_rows(x)
+            below = np.where(active, self.row_lower - ax, 0.0)
+            above = np.where(active, ax - self.row_upper, 0.0)
+            worst = max(worst, float(np.max(below, initial=0.0)), float(np.max(above, initial=0.0)))
         worst = max(worst, float(np.max(self.lb - x, initial=0.0)), float(np.max(x - self.ub, initial=0.0)))
         b = self.binary
         if b.any():

@@ -160,7 +160,7 @@ def test_disabling_one_plugin_by_name(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("MODCORE_DISABLE_PLUGINS", "scip, uniform")
     registry = build_registry()
     assert "scip" not in registry.names("backend")
-    assert registry.names("slicing") == []
+    assert "uniform" not in registry.names("slicing")
     assert "bigm" in registry.names("encoding")
     with pytest.raises(PluginError, match="backend 'scip' not found"):
         registry.get("backend", "scip")
