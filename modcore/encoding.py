@@ -59,12 +59,15 @@ class CollisionEncoding(Configurable, abc.ABC):
     """Base class of collision-encoding plugins.
 
     ``requires`` names the backend features the encoding's rows need
-    (``"binary"``; ``"indicator"`` for indicator constraints); the planner
-    refuses a backend that lacks one.
+    (``"binary"``; ``"indicator"`` for indicator rows); the planner refuses a
+    backend that lacks one.  ``exact`` is False for an encoding that changes
+    the problem on purpose (e.g. a stricter, segment-safe separation): its
+    optimum may lie above the step-only problem's, never below.
     """
 
     description: ClassVar[str] = ""
     requires: ClassVar[frozenset[str]] = frozenset({"binary"})
+    exact: ClassVar[bool] = True
     requires_modules: ClassVar[tuple[str, ...]] = ()
 
     @classmethod

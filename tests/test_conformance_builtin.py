@@ -1,0 +1,58 @@
+"""Every built-in plugin passes the conformance suite -- the gate each later plugin of ours passes in CI.
+
+The built-ins are found, not listed: every registered class that lives in
+``modcore_plugins`` is checked, so a new built-in plugin is gated the day it
+is registered.  The run is strict: a skipped check fails unless
+:data:`EXPECTED_FAILED_CHECKS` lists it with a reason.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from modcore.plugin import default_registry
+from modcore.testing import Subject, checks_for, parametrize_with_checks
+
+REQUIRED = ("scip", "bigm", "uniform", "single_integrator", "double_integrator", "obstacle")
+"""Plugins that must be present (the issue's list); the test fails if one is not registered."""
+
+EXPECTED_FAILED_CHECKS: dict[str, dict[str, str]] = {
+    "cpsat": {
+        "check_reaches_optimum[fig2_small]": "CP-SAT's incumbent after the suite's 20 s depends on the load: "
+                                             "J = 39.3 vs J* = 1.3224 in one run on 2 cores, within 2 % in another",
+        "check_reaches_optimum[corridor_small]": "as fig2_small: J = 3.600 vs J* = 3.2293 (11 %) in one run after 20 s",
+    },
+    "segment": {
+        "check_loses_no_feasible_point": "segment-safe is stricter than the step-wise square separation by design "
+                                         "(+3 to +6 % on the one-obstacle cases); it should declare exact = False, "
+                                         "which selects check_never_below_optimum instead",
+    },
+}
+"""``{plugin name: {check name: reason}}`` for known failures and skips; every entry needs a reason.
+
+Each entry is a bug or limit the suite found, to be fixed by the plugin's owner and then removed."""
+
+
+def builtin_plugins() -> list[Subject]:
+    """Every registered plugin class from the ``modcore_plugins`` package, by kind then name."""
+    return [Subject(e.kind, e.cls) for e in default_registry().all_entries()
+            if e.cls.__module__.startswith("modcore_plugins.")]
+
+
+def _expected(subject: Subject) -> dict[str, str]:
+    """The subject's known failures that still name one of its checks (a fixed plugin's entry may be stale)."""
+    names = {c.name for c in checks_for(subject)} | {c.base_name for c in checks_for(subject)}
+    return {k: v for k, v in EXPECTED_FAILED_CHECKS.get(subject.name, {}).items() if k in names}
+
+
+def test_required_builtins_are_registered() -> None:
+    names = {s.name for s in builtin_plugins()}
+    assert set(REQUIRED) <= names, f"missing built-in plugins: {sorted(set(REQUIRED) - names)}"
+
+
+@pytest.mark.solver
+@parametrize_with_checks(builtin_plugins(), expected_failed_checks=_expected, strict=True)
+def test_builtin_plugin_conforms(plugin: Any, check: Any) -> None:
+    check(plugin)
