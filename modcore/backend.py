@@ -140,15 +140,20 @@ def check_capabilities(
     """Refuse, with a clear message, a model or option the backend cannot take."""
     caps = backend.capabilities
     wanted: list[str] = []
+    reported: set[str] = set()
     if model.n_binaries and not caps.binary:
         wanted.append(f"binary variables ({model.n_binaries} in this model)")
+        reported.add("binary")
     if model.has_quadratic_objective and not caps.quadratic_objective:
         wanted.append("a quadratic objective")
+        reported.add("quadratic_objective")
     if model.has_indicators and not caps.indicator:
         wanted.append("indicator constraints")
+        reported.add("indicator")
     if options.warm_start is not None and not caps.warm_start:
         wanted.append("a warm start")
-    for feature in sorted(needs - caps.features()):
+        reported.add("warm_start")
+    for feature in sorted(needs - caps.features() - reported):
         wanted.append(f"{feature.replace('_', ' ')} (needed by the encoding)")
     if wanted:
         raise CapabilityError(

@@ -24,11 +24,6 @@ EXPECTED_FAILED_CHECKS: dict[str, dict[str, str]] = {
                                              "J = 39.3 vs J* = 1.3224 in one run on 2 cores, within 2 % in another",
         "check_reaches_optimum[corridor_small]": "as fig2_small: J = 3.600 vs J* = 3.2293 (11 %) in one run after 20 s",
     },
-    "segment": {
-        "check_loses_no_feasible_point": "segment-safe is stricter than the step-wise square separation by design "
-                                         "(+3 to +6 % on the one-obstacle cases); it should declare exact = False, "
-                                         "which selects check_never_below_optimum instead",
-    },
 }
 """``{plugin name: {check name: reason}}`` for known failures and skips; every entry needs a reason.
 

@@ -1,0 +1,652 @@
+"""CP-SAT backend via OR-Tools: the neutral MIQP on an integer grid, then the QP polish.
+
+Needs the ``qpsolvers`` backend plugin (and its package) for the polish, the
+relaxation bound and the proof of infeasibility; ``requires_modules`` says so.
+
+The grid.  CP-SAT takes integers only, so the model is discretised
+generically -- from the neutral :class:`~modcore.model.MIQPModel`, not from
+the scene, so any encoding works (see :mod:`modcore_plugins.discretise`):
+every continuous variable is ``x = offset + grid * z`` with an integer ``z``.
+``grid`` (default 0.05 m) seeds the classes of the collision rows (the
+positions), ``block_grids`` seeds named blocks first (default
+``obstacle_velocity = 0.02`` m/s: obstacle motion is what ``alpha_o`` weighs
+a hundredfold, and at 0.1 m/s the cheapest push of 0.1 m cost three times
+the continuous one), and the dynamics equalities give every other class its
+grid so that they hold *exactly* in integers: ``u`` gets ``grid / tau``, the
+double integrator's velocity ``grid / tau`` and acceleration
+``grid / tau^2``, an obstacle's position ``tau * 0.02``.  The offsets spread
+from the start state with zero motion, so standing still stays on the grid
+whatever the start.  Every other row is rounded *inwards* (the big-M term of
+``M / grid`` cells is rounded and the error charged to the right-hand side),
+so the grid is an inner approximation: every grid solution is a feasible
+solution of the model, and the discretised objective an upper bound.
+
+The CP-SAT model.  Binaries are Booleans.  A row with one binary (the big-M
+separation rows) is kept as the same linear row in integers
+(``binary_rows = "linear"``, default) or written with ``only_enforce_if``
+(``"enforce"``; the side with the binary at 1 only when the domains do not
+imply it); the model's own indicator rows always use ``only_enforce_if``, so
+the ``indicator`` encoding is taken too.  Each ``w x^2`` is
+``w g^2 z^2 + (2 w offset g + q g) z + ...`` with ``z^2`` an epigraph over the
+chords between consecutive integers (``squares = "secants"``, default: exact
+at every integer), an ``AddElement`` table (``"table"``) or
+``AddMultiplicationEquality`` (``"multiplication"``).  Measured on the
+conformance references (``benchmarks`` in the issue note): secants reached
+the grid optimum fastest, linear rows were as fast as or faster than
+``only_enforce_if`` with CP-SAT's full LP relaxation (``linearization_level
+= 2``, set by default), and multiplication was slowest by far.
+
+The polish.  The best grid solutions CP-SAT found (``solution_pool``, one per
+side choice) are each polished by :func:`modcore.polish.polish` (binaries
+fixed, the continuous QP solved exactly by qpsolvers, sides that merely hold
+released first), and the best is kept; then ``refine_rounds`` searches on a
+grid shifted to hold that solution try to improve it.  The returned ``x`` is
+a continuous solution the planner verifies like any other backend's.
+
+What is reported, and why.  ``details``: ``grid`` (every class's grid),
+``discretised_objective`` (the model's objective at the best grid solution:
+what CP-SAT minimised), ``polished_objective``, ``cpsat_status``,
+``cpsat_objective``, ``cpsat_bound``, ``relaxation_bound``.  CP-SAT's bound is
+a bound of the grid problem, a *restriction* of the model, so it bounds
+nothing of the model: ``best_bound`` is instead the optimum of the model's
+continuous relaxation (binaries in [0, 1], one QP), valid if weak, and the
+gap is taken against it.  The status is at best ``feasible``: optimal on the
+grid proves nothing about the continuous problem.  No grid solution is
+``no_solution``, unless the relaxation is infeasible or CP-SAT proves the
+*outer* grid model infeasible -- every row widened by half a cell per term,
+so that the nearest grid point of any solution satisfies it -- which proves
+the model infeasible: ``infeasible``.
+
+Tolerance.  ``capabilities.tolerance`` (3 % at the default grid, scaled with
+``grid``) is the relative objective error promised when CP-SAT finishes on
+the grid.  The polish removes the continuous part of the grid error; what
+remains is a side choice that ties on the grid with the right one but
+polishes worse: measured 0 to 2.1 % on the references (most agree with SCIP
+to 1e-7; ``one_obstacle`` ties at 2.1 % when the refinement does not break
+the tie).  Under a time limit that stops the grid search early there is no
+promise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
+from modcore.errors import ConfigError, ModcoreError
+from modcore.model import MIQPModel
+from modcore.plugin import hookimpl
+from modcore.polish import polish, relax_binaries
+from modcore_plugins.discretise import (
+    GridError,
+    GridMap,
+    IntegerRow,
+    build_grid_map,
+    integer_objective,
+    integer_row,
+    integer_rows,
+    row_indicator,
+)
+
+DEFAULT_GRID = 0.05
+DEFAULT_OBSTACLE_VELOCITY_GRID = 0.02
+"""Grid of the obstacles' velocities (m/s): their motion is what alpha_o weighs heavily, so it gets a finer one."""
+DEFAULT_TOLERANCE = 0.03
+"""Relative objective tolerance declared at the default grid; scaled with the grid."""
+
+DEFAULT_PARAMETERS = {"linearization_level": 2}
+"""CP-SAT parameters set unless ``parameters`` overrides them: the full LP relaxation of the secants and
+big-M rows found the grid optima here 1.3-3x sooner than the default level 1 (and broke ties better)."""
+
+RELAXATION_SLACK = 1e-6
+"""Relative amount taken off the relaxation's optimum (an interior-point value) before it is reported as a bound."""
+
+HINT_COMPLETION_SECONDS = 0.5
+"""Time for completing a partial warm start on the grid."""
+
+POLISH_RESERVE = 0.1
+"""Fraction of the time left kept back from CP-SAT for the polish ..."""
+POLISH_RESERVE_MAX = 5.0
+"""... but never more than this many seconds."""
+MAIN_SHARE = 0.8
+"""Share of the time limit the first grid search gets when refinement rounds follow."""
+MIN_REFINE_SECONDS = 0.5
+"""A refinement round starts only with this much time left."""
+
+SQUARES = ("multiplication", "table", "secants")
+BINARY_ROWS = ("linear", "enforce")
+
+
+class CpsatBackend(Backend):
+    """MIQP on an integer grid through OR-Tools CP-SAT, polished by qpsolvers (not exact: see ``tolerance``)."""
+
+    name = "cpsat"
+    description = "OR-Tools CP-SAT on an integer grid (inner approximation), then the QP polish by qpsolvers"
+    capabilities = Capabilities(
+        binary=True, quadratic_objective=True, warm_start=True, exact=False, indicator=True, tolerance=DEFAULT_TOLERANCE
+    )
+    requires_modules = ("ortools", "qpsolvers")
+    option_defaults = {
+        "grid": DEFAULT_GRID,
+        "velocity_grid": None,
+        "block_grids": {"obstacle_velocity": DEFAULT_OBSTACLE_VELOCITY_GRID},
+        "num_workers": None,
+        "squares": "secants",
+        "binary_rows": "linear",
+        "polish": True,
+        "polish_options": {},
+        "solution_pool": 10,
+        "refine_rounds": 1,
+        "parameters": {},
+    }
+    option_help = {
+        "grid": "grid of the position variables (model units: metres); the dynamics give the others theirs",
+        "velocity_grid": "grid of robot_control and obstacle_velocity (m/s, or m/s^2 for accelerations); "
+        "default: implied by grid and the dynamics",
+        "block_grids": "grids by block or class, seeded first, e.g. {obstacle_velocity = 0.02, 'robot_state[2]' = 0.1}",
+        "num_workers": "CP-SAT search workers (default: the solve's threads, else 2)",
+        "squares": "how z^2 is written: multiplication, table or secants",
+        "binary_rows": "rows with one binary: 'linear' (big-M rows in integers) or 'enforce' (only_enforce_if)",
+        "polish": "polish CP-SAT's side choices with the qpsolvers backend (false: return the grid solution)",
+        "polish_options": "options of the qpsolvers backend, e.g. {solver = 'highs'}",
+        "refine_rounds": "grid searches around the polished solution (on a grid shifted to hold it) while they improve",
+        "solution_pool": "polish up to this many of CP-SAT's best grid solutions (distinct side choices), keep the best",
+        "parameters": "raw CP-SAT parameters, e.g. {linearization_level = 2}",
+    }
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        grid, velocity_grid = self.options["grid"], self.options["velocity_grid"]
+        if not (isinstance(grid, float) and math.isfinite(grid) and grid > 0):
+            raise ConfigError(f"backend 'cpsat': option 'grid' must be a number > 0, got {grid!r}")
+        if velocity_grid is not None and not (
+            isinstance(velocity_grid, (int, float)) and not isinstance(velocity_grid, bool) and velocity_grid > 0
+        ):
+            raise ConfigError(f"backend 'cpsat': option 'velocity_grid' must be a number > 0, got {velocity_grid!r}")
+        for key, allowed in (("squares", SQUARES), ("binary_rows", BINARY_ROWS)):
+            if self.options[key] not in allowed:
+                raise ConfigError(
+                    f"backend 'cpsat': option {key!r} is {self.options[key]!r}; choose one of {', '.join(allowed)}"
+                )
+        for key, least in (("num_workers", 1), ("solution_pool", 1), ("refine_rounds", 0)):
+            value = self.options[key]
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < least):
+                raise ConfigError(f"backend 'cpsat': option {key!r} must be an integer >= {least}, got {value!r}")
+        # The promise scales with the grid (instance data shadows the class's default).
+        self.capabilities = dataclasses.replace(
+            type(self).capabilities, tolerance=DEFAULT_TOLERANCE * max(1.0, grid / DEFAULT_GRID)
+        )
+
+    # ---- solve -----------------------------------------------------------------------------------
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        start = time.perf_counter()
+        deadline = None if options.time_limit is None else start + options.time_limit
+        qp_backend = self._polish_backend() if self.options["polish"] else None
+        gmap = self._grid_map(model)  # GridError (a ModcoreError): the grid does not fit the model; say so
+        details: dict[str, Any] = {
+            "grid": {k: float(v) for k, v in gmap.class_grids.items()},
+            "squares": self.options["squares"],
+            "binary_rows": self.options["binary_rows"],
+        }
+        bound = None
+        if qp_backend is not None:
+            relaxed = qp_backend.solve(relax_binaries(model), _until(options, deadline))
+            details["relaxation_status"] = relaxed.status.value
+            if relaxed.status is Status.INFEASIBLE:
+                return BackendResult(Status.INFEASIBLE, wall_seconds=time.perf_counter() - start, details=details,
+                                     message="the continuous relaxation of the model is infeasible: no solution exists")
+            if relaxed.status is Status.OPTIMAL and relaxed.objective is not None:
+                bound = relaxed.objective - RELAXATION_SLACK * max(1.0, abs(relaxed.objective))
+                details["relaxation_bound"] = bound
+        if gmap.empty.any():
+            j = int(np.flatnonzero(gmap.empty)[0])
+            return self._without_grid_solution(
+                model, gmap, options, deadline, start, details, f"the box of variable {j} ({gmap.class_of[j]}) holds no grid point"
+            )
+        share = MAIN_SHARE if self.options["refine_rounds"] and qp_backend is not None else 1.0
+        main = self._grid_solve(model, gmap, options, _budget(deadline, share), options.warm_start, complete_hint=True)
+        details.update(cpsat_status=main.status, cpsat_wall_seconds=main.seconds, pool_size=len(main.pool),
+                       inexact_rows=main.inexact_rows, enforced_rows=main.enforced_rows)
+        if main.objective is not None:
+            details["cpsat_objective"], details["cpsat_bound"] = main.objective, main.bound
+        if main.from_warm_start:
+            details["from_warm_start"] = True
+        if not main.pool:
+            if main.status == "INFEASIBLE":
+                return self._without_grid_solution(model, gmap, options, deadline, start, details,
+                                                   "CP-SAT proved the grid problem infeasible")
+            stopped = main.status == "UNKNOWN"
+            return BackendResult(
+                Status.NO_SOLUTION if stopped else Status.ERROR,
+                best_bound=bound,
+                wall_seconds=time.perf_counter() - start,
+                message="CP-SAT stopped (time limit) without a grid solution" if stopped
+                else f"CP-SAT status {main.status}: {main.info}",
+                details=details,
+            )
+        x = main.pool[0]
+        objective = model.objective_value(x)
+        details["discretised_objective"] = objective
+        details["grid_violation"] = model.max_violation(x)
+        message = "CP-SAT " + ("optimal on the grid" if main.status == "OPTIMAL" else "feasible on the grid (stopped)")
+        if qp_backend is not None:
+            best = self._polish_pool(model, main.pool, qp_backend, options, deadline, details)
+            if best is not None and best.objective is not None and best.objective <= objective + 1e-9 * max(1.0, abs(objective)):
+                x, objective = best.x, best.objective
+                details["polished_objective"] = objective
+                message += f"; polished by {best.details.get('polish_backend')} ({best.message})"
+                x, objective, rounds = self._refine(model, x, objective, qp_backend, options, deadline, details)
+                if rounds:
+                    message += f"; {rounds} grid search(es) around the polished solution improved it"
+            else:
+                message += f"; polish {details.get('polish_status')}: {details.get('polish_message')}; " \
+                           "the grid solution is returned"
+        return BackendResult(
+            status=Status.FEASIBLE,
+            x=x,
+            objective=objective,
+            # CP-SAT's own bound is on the grid problem, a restriction of the model: no bound of the model.
+            # The bound given is the continuous relaxation's optimum, a valid (if weak) one.
+            best_bound=bound,
+            gap=relative_gap(objective, bound),
+            wall_seconds=time.perf_counter() - start,
+            message=message + "; continuous optimality not proven",
+            details=details,
+        )
+
+    def _grid_map(self, model: MIQPModel, center: np.ndarray | None = None) -> GridMap:
+        return build_grid_map(model, self.options["grid"], self.options["velocity_grid"],
+                              block_grids=self.options["block_grids"], center=center)
+
+    def _grid_solve(
+        self,
+        model: MIQPModel,
+        gmap: GridMap,
+        options: SolveOptions,
+        seconds: float | None,
+        warm_start: np.ndarray | None,
+        complete_hint: bool,
+    ) -> GridSolve:
+        """One CP-SAT solve of the grid model; its solutions come back as model vectors, best first."""
+        from ortools.sat.python import cp_model
+
+        rows = integer_rows(model, gmap)
+        objective = integer_objective(model, gmap)
+        cp = cp_model.CpModel()
+        z = self._variables(cp, gmap, gmap.lo, gmap.hi)
+        enforced = self._add_rows(cp, model, gmap, rows, z)
+        self._add_objective(cp, gmap, objective, z)
+        hinted = None
+        if warm_start is not None:
+            hinted = self._add_hints(cp, model, gmap, z, warm_start, complete_hint)
+        solver = cp_model.CpSolver()
+        self._set_parameters(solver, options, seconds)
+        code = solver.solve(cp)
+        pool: list[np.ndarray] = []
+        if code in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            response = solver.response_proto
+            for values in [response.solution] + [extra.values for extra in response.additional_solutions]:
+                pool.append(_grid_point(gmap, values, model.n_variables))
+            pool.sort(key=model.objective_value)
+        from_warm_start = False
+        if hinted is not None and (not pool or model.objective_value(hinted) < model.objective_value(pool[0])):
+            pool.insert(0, hinted)
+            from_warm_start = True
+        has_objective = code in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+        return GridSolve(
+            status=solver.status_name(code),
+            pool=pool,
+            seconds=solver.wall_time,
+            objective=float(solver.objective_value) if has_objective else None,
+            bound=float(solver.best_objective_bound) if has_objective else None,
+            info=solver.solution_info(),
+            inexact_rows=sum(not r.exact for r in rows),
+            enforced_rows=enforced,
+            from_warm_start=from_warm_start,
+        )
+
+    def _polish_pool(
+        self,
+        model: MIQPModel,
+        pool: list[np.ndarray],
+        qp_backend: Backend,
+        options: SolveOptions,
+        deadline: float | None,
+        details: dict[str, Any],
+    ) -> BackendResult | None:
+        """Polish the pool's solutions (best first, one per side choice); the best polished result."""
+        seen: set[bytes] = set()
+        best = None
+        for candidate in pool:
+            key = np.round(candidate[model.binary]).astype(np.int8).tobytes()
+            if key in seen:
+                continue
+            if seen and deadline is not None and time.perf_counter() > deadline:
+                break
+            seen.add(key)
+            polished = polish(model, candidate, qp_backend, _until(options, deadline))
+            if len(seen) == 1:
+                details["polish_status"], details["polish_message"] = polished.status.value, polished.message
+            if polished.status.has_solution and polished.objective is not None:
+                if best is None or polished.objective < best.objective:  # type: ignore[operator]
+                    best = polished
+        details["polished_side_choices"] = len(seen)
+        return best
+
+    def _refine(
+        self,
+        model: MIQPModel,
+        x: np.ndarray,
+        objective: float,
+        qp_backend: Backend,
+        options: SolveOptions,
+        deadline: float | None,
+        details: dict[str, Any],
+    ) -> tuple[np.ndarray, float, int]:
+        """Search the grid again, shifted to hold the polished ``x`` (its point 0, hinted), while it improves.
+
+        The first grid cannot tell apart side choices whose grid points cost
+        the same; on a grid through the polished solution the search starts
+        at that solution, so whatever it finds and polishes is better or is
+        dropped.  Returns the best ``x``, its objective and the number of
+        rounds that improved it.
+        """
+        rounds = self.options["refine_rounds"]
+        improved = 0
+        history = [objective]
+        for done in range(rounds):
+            if deadline is not None and deadline - time.perf_counter() < MIN_REFINE_SECONDS:
+                break
+            try:
+                gmap = self._grid_map(model, center=x)
+            except GridError:
+                break
+            seconds = _budget(deadline, 1.0 / (rounds - done))
+            found = self._grid_solve(model, gmap, options, seconds, x, complete_hint=False)
+            if not found.pool:
+                break
+            best = self._polish_pool(model, found.pool, qp_backend, options, deadline, {})
+            if best is None or best.objective is None or best.objective >= objective - 1e-9 * max(1.0, abs(objective)):
+                break
+            x, objective = best.x, best.objective
+            improved += 1
+            history.append(objective)
+        details["refine_objectives"] = history
+        return x, objective, improved
+
+    # ---- building --------------------------------------------------------------------------------
+    @staticmethod
+    def _variables(cp: Any, gmap: GridMap, lo: np.ndarray, hi: np.ndarray) -> list[Any]:
+        """One CP-SAT variable per model variable: a Boolean per free binary, else an integer in ``[lo, hi]``."""
+        return [
+            cp.new_bool_var(f"b{j}") if gmap.binary[j] and not gmap.fixed[j] else cp.new_int_var(int(lo[j]), int(hi[j]), f"z{j}")
+            for j in range(len(lo))
+        ]
+
+    def _add_rows(self, cp: Any, model: MIQPModel, gmap: GridMap, rows: list[IntegerRow], z: list[Any]) -> int:
+        """Add every integer row; returns how many single-binary rows were written with only_enforce_if."""
+        enforce = self.options["binary_rows"] == "enforce"
+        indicator, value = row_indicator(model), _indicator_values(model)
+        enforced = 0
+        for row in rows:
+            if indicator[row.row] >= 0:  # the model's own indicator rows: CP-SAT's enforcement literal
+                literal = z[indicator[row.row]] if value[row.row] == 1 else z[indicator[row.row]].Not()
+                _add_row(cp, z, row, literal)
+                continue
+            binaries = gmap.binary[row.cols]
+            if enforce and row.holds and binaries.sum() == 1 and (~binaries).any():
+                self._add_enforced(cp, model, gmap, row, z)
+                enforced += 1
+                continue
+            _add_row(cp, z, row)
+        return enforced
+
+    def _add_enforced(self, cp: Any, model: MIQPModel, gmap: GridMap, row: IntegerRow, z: list[Any]) -> None:
+        """``row`` with its single binary ``b``: the rest enforced under ``b = 0``, and under ``b = 1`` unless implied."""
+        a = model.A.tocsr()
+        begin, end = a.indptr[row.row], a.indptr[row.row + 1]
+        cols, coefs = a.indices[begin:end], a.data[begin:end]
+        is_binary = gmap.binary[cols] & ~gmap.fixed[cols]
+        b = int(cols[is_binary][0])
+        m = float(coefs[is_binary][0])
+        rest_cols, rest_coefs = cols[~is_binary], coefs[~is_binary]
+        lower, upper = model.row_lower[row.row], model.row_upper[row.row]
+        for value, literal in ((0.0, z[b].Not()), (1.0, z[b])):
+            branch = integer_row(gmap, row.row, rest_cols, rest_coefs, lower - m * value, upper - m * value)
+            expr = _weighted_sum(z, branch)
+            lo_act, hi_act = _activity(gmap, branch)
+            lower_side = branch.lower if branch.lower is not None and branch.lower > lo_act else None
+            upper_side = branch.upper if branch.upper is not None and branch.upper < hi_act else None
+            if lower_side is not None:
+                cp.add(expr >= lower_side).only_enforce_if(literal)
+            if upper_side is not None:
+                cp.add(expr <= upper_side).only_enforce_if(literal)
+
+    def _add_objective(self, cp: Any, gmap: GridMap, objective: Any, z: list[Any]) -> None:
+        terms = []
+        for j in np.flatnonzero(objective.square):
+            lo, hi = int(gmap.lo[j]), int(gmap.hi[j])
+            top = max(lo * lo, hi * hi)
+            bottom = 0 if lo <= 0 <= hi else min(lo * lo, hi * hi)
+            square = cp.new_int_var(bottom, top, f"sq{j}")
+            method = self.options["squares"]
+            if method == "multiplication":
+                cp.add_multiplication_equality(square, [z[j], z[j]])
+            elif method == "table":
+                index = cp.new_int_var(0, hi - lo, f"ix{j}")
+                cp.add(index == z[j] - lo)
+                cp.add_element(index, [k * k for k in range(lo, hi + 1)], square)
+            else:  # secants: z^2 = max over k of the chord through k and k+1, exact at integers
+                for k in range(lo, hi):
+                    cp.add(square >= (2 * k + 1) * z[j] - k * (k + 1))
+            terms.append((float(objective.square[j]), square))
+        for j in np.flatnonzero(objective.linear):
+            terms.append((float(objective.linear[j]), z[j]))
+        from ortools.sat.python import cp_model
+
+        cp.minimize(cp_model.LinearExpr.weighted_sum([v for _, v in terms], [c for c, _ in terms]) + objective.constant)
+
+    def _add_hints(
+        self, cp: Any, model: MIQPModel, gmap: GridMap, z: list[Any], warm_start: np.ndarray, complete: bool = True
+    ) -> np.ndarray | None:
+        """Hint CP-SAT with the warm start on the grid; returns it as a grid solution when it is one.
+
+        Values the start leaves open (NaN: the encoding's binaries) are
+        completed by a short CP-SAT solve with the given ones fixed, so that
+        CP-SAT gets a complete hint; the completed point is returned so that
+        the answer is never worse than the start.
+        """
+        from ortools.sat.python import cp_model
+
+        x0 = np.asarray(warm_start, float)
+        if x0.shape != (model.n_variables,):
+            raise ConfigError(f"backend 'cpsat': warm start has {x0.size} values, the model {model.n_variables}")
+        hint = gmap.to_z(x0)
+        given = np.isfinite(hint) & ~gmap.fixed
+        if not complete:
+            for j in np.flatnonzero(given):
+                cp.add_hint(z[j], int(hint[j]))
+            return None
+        completion = cp.clone()
+        fixed_vars = [completion.get_int_var_from_proto_index(z[j].index) for j in np.flatnonzero(given)]
+        for var, value in zip(fixed_vars, hint[given]):
+            completion.add(var == int(value))
+        completion.clear_objective()
+        solver = cp_model.CpSolver()
+        solver.parameters.max_time_in_seconds = HINT_COMPLETION_SECONDS
+        solver.parameters.num_workers = 1
+        if solver.solve(completion) in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            values = np.array(list(solver.response_proto.solution), float)[: model.n_variables]
+            for j in np.flatnonzero(~gmap.fixed):
+                cp.add_hint(z[j], int(values[j]))
+            return _grid_point(gmap, values, model.n_variables)
+        for j in np.flatnonzero(given):
+            cp.add_hint(z[j], int(hint[j]))
+        return None
+
+    def _set_parameters(self, solver: Any, options: SolveOptions, seconds: float | None) -> None:
+        params = solver.parameters
+        workers = self.options["num_workers"] or options.threads or 2
+        params.num_workers = int(workers)
+        if seconds is not None:
+            params.max_time_in_seconds = max(0.05, seconds)
+        if options.seed is not None:
+            params.random_seed = int(options.seed)
+        if options.mip_gap is not None:
+            params.relative_gap_limit = float(options.mip_gap)
+        params.log_search_progress = bool(options.verbose)
+        if self.options["solution_pool"] > 1:
+            params.solution_pool_size = int(self.options["solution_pool"])
+            params.fill_additional_solutions_in_response = True
+        for key, value in {**DEFAULT_PARAMETERS, **dict(self.options["parameters"])}.items():
+            try:
+                setattr(params, key, value)
+            except (AttributeError, TypeError, ValueError) as exc:
+                raise ConfigError(f"backend 'cpsat': parameter {key!r} = {value!r} refused by CP-SAT: {exc}") from None
+
+    # ---- the polish and the outcome ---------------------------------------------------------------
+    def _polish_backend(self) -> Backend:
+        from modcore.plugin import default_registry
+
+        try:
+            cls = default_registry().get("backend", "qpsolvers")
+        except ModcoreError as exc:
+            raise ConfigError(f"backend 'cpsat' needs the 'qpsolvers' backend plugin for its polish: {exc}") from None
+        backend = cls(**dict(self.options["polish_options"]))
+        check = getattr(backend, "check_solver", None)
+        if check is not None:
+            check()
+        return backend
+
+    def _without_grid_solution(
+        self,
+        model: MIQPModel,
+        gmap: GridMap,
+        options: SolveOptions,
+        deadline: float | None,
+        start: float,
+        details: dict[str, Any],
+        why: str,
+    ) -> BackendResult:
+        """No grid solution: ``infeasible`` when the *outer* grid model has none either, else ``no_solution``.
+
+        The outer model (:func:`modcore_plugins.discretise.integer_row` with
+        ``outer=True``) holds the nearest grid point of every solution of the
+        model, so when CP-SAT proves it infeasible the model is infeasible.
+        """
+        from ortools.sat.python import cp_model
+
+        cp = cp_model.CpModel()
+        assert gmap.outer_lo is not None and gmap.outer_hi is not None
+        z = self._variables(cp, gmap, gmap.outer_lo, gmap.outer_hi)
+        indicator, value = row_indicator(model), _indicator_values(model)
+        for row in integer_rows(model, gmap, outer=True):
+            literal = None
+            if indicator[row.row] >= 0:
+                literal = z[indicator[row.row]] if value[row.row] == 1 else z[indicator[row.row]].Not()
+            _add_row(cp, z, row, literal)
+        solver = cp_model.CpSolver()
+        self._set_parameters(solver, options, _budget(deadline, 1.0))
+        outcome = solver.solve(cp)
+        details["outer_status"] = solver.status_name(outcome)
+        if outcome == cp_model.INFEASIBLE:
+            return BackendResult(Status.INFEASIBLE, wall_seconds=time.perf_counter() - start, details=details,
+                                 message=f"{why}, and so is the outer grid model that holds every solution: none exists")
+        return BackendResult(
+            Status.NO_SOLUTION,
+            wall_seconds=time.perf_counter() - start,
+            details=details,
+            message=f"{why}; the continuous problem may still have solutions (outer grid model: "
+            f"{solver.status_name(outcome)}); refine the grid",
+        )
+
+
+@dataclass
+class GridSolve:
+    """What one CP-SAT solve of a grid model gave: its status, and its solutions as model vectors, best first."""
+
+    status: str
+    pool: list[np.ndarray]
+    seconds: float
+    objective: float | None
+    bound: float | None
+    info: str
+    inexact_rows: int
+    enforced_rows: int
+    from_warm_start: bool
+
+
+def _grid_point(gmap: GridMap, values: Any, n: int) -> np.ndarray:
+    """The model vector of CP-SAT's values (the first ``n`` are the model's variables)."""
+    x = gmap.to_x(np.array(list(values), float)[:n])
+    x[gmap.fixed] = gmap.offset[gmap.fixed]
+    return x
+
+
+def _budget(deadline: float | None, share: float) -> float | None:
+    """Seconds for the next CP-SAT solve: ``share`` of what is left, less a reserve for the polish."""
+    if deadline is None:
+        return None
+    left = deadline - time.perf_counter()
+    return max(0.05, share * (left - min(POLISH_RESERVE_MAX, POLISH_RESERVE * max(left, 0.0))))
+
+
+def _until(options: SolveOptions, deadline: float | None) -> SolveOptions:
+    """``options`` with the time limit cut to what is left before ``deadline`` (at least a second)."""
+    if deadline is None:
+        return options
+    return dataclasses.replace(options, time_limit=max(1.0, deadline - time.perf_counter()))
+
+
+def _add_row(cp: Any, z: list[Any], row: IntegerRow, literal: Any = None) -> None:
+    """Add ``row`` (enforced by ``literal`` when given); a row that cannot hold forbids ``literal``."""
+    constant_fails = row.cols.size == 0 and (
+        (row.lower is not None and row.lower > 0) or (row.upper is not None and row.upper < 0)
+    )
+    if not row.holds or constant_fails:
+        cp.add_bool_or([] if literal is None else [literal.Not()])
+        return
+    if row.cols.size == 0:
+        return
+    expr = _weighted_sum(z, row)
+    sides = []
+    if row.lower is not None and row.upper is not None and row.lower == row.upper:
+        sides.append(expr == row.lower)
+    else:
+        if row.lower is not None:
+            sides.append(expr >= row.lower)
+        if row.upper is not None:
+            sides.append(expr <= row.upper)
+    for side in sides:
+        constraint = cp.add(side)
+        if literal is not None:
+            constraint.only_enforce_if(literal)
+
+
+def _indicator_values(model: MIQPModel) -> np.ndarray:
+    values = getattr(model, "row_indicator_value", None)
+    return np.zeros(model.n_rows) if values is None else np.round(np.asarray(values, float))
+
+
+def _weighted_sum(z: list[Any], row: IntegerRow) -> Any:
+    from ortools.sat.python import cp_model
+
+    return cp_model.LinearExpr.weighted_sum([z[int(j)] for j in row.cols], [int(c) for c in row.coefs])
+
+
+def _activity(gmap: GridMap, row: IntegerRow) -> tuple[float, float]:
+    """Smallest and largest value of the row's expression over the variables' domains."""
+    lo, hi = gmap.lo[row.cols].astype(float), gmap.hi[row.cols].astype(float)
+    c = row.coefs.astype(float)
+    return float(np.minimum(c * lo, c * hi).sum()), float(np.maximum(c * lo, c * hi).sum())
+
+
+@hookimpl
+def modcore_register_backends(registry) -> None:  # type: ignore[no-untyped-def]
+    """Register the CP-SAT backend."""
+    registry.add_backend(CpsatBackend)

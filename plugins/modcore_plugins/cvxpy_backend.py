@@ -1,0 +1,392 @@
+"""cvxpy backend: the neutral MIQP as a cvxpy problem, solved by any installed MIQP-capable cvxpy solver.
+
+A continuous and a boolean vector variable (placed into the model's ``x`` by
+sparse selection matrices); rows as ``A_eq x == b``, ``A x <= u`` and
+``A x >= l`` (finite sides only); the objective, when ``P`` is diagonal (the
+model's usual form), as one weighted ``sum_squares`` per model block
+(``objective = "blocks"``), else ``0.5 quad_form(x, P)``.
+
+Measured with SCIP here: one cone per squared term (``"separable"``) is what
+the SCIP backend does natively, but through cvxpy it is both slow to build
+(cvxpy's SCIP interface scans the whole matrix once per cone: 2.5 s of 3.5 s
+on a 7-obstacle scene under a 1 s limit) and inaccurate (SCIP's tolerance on
+each of hundreds of cones adds up: relative objective errors of 3e-4 on the
+conformance references); one cone per block was accurate to 1e-7 and built
+in a fraction of a second, and SCIP proved the references as fast.  The solver is ``SCIP`` by
+default; ``GUROBI``, ``CPLEX``, ``MOSEK``, ``XPRESS``, ``COPT`` serve when the
+user has them.  A solver that cannot take a mixed-integer QP (CLARABEL, OSQP,
+HIGHS, ...) is refused when the backend is made, with the installed ones
+that can listed.
+
+The time limit, gap, threads and seed are mapped per solver
+(:data:`SOLVER_PROFILES`); ``solver_options`` are passed through to
+``problem.solve`` (nested tables such as ``scip_params`` are merged).  The
+status is taken from the solver's own statistics where cvxpy's label is
+ambiguous: cvxpy reports a SCIP solve stopped by the time limit as
+``optimal_inaccurate``, which here becomes ``feasible``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
+from modcore.errors import ConfigError
+from modcore.model import MIQPModel
+from modcore.plugin import hookimpl
+
+
+@dataclass(frozen=True)
+class SolverProfile:
+    """How one cvxpy solver takes the common options, and where its own status and bound are."""
+
+    time_limit: Callable[[float], dict[str, Any]] = lambda t: {}
+    mip_gap: Callable[[float], dict[str, Any]] = lambda g: {}
+    threads: Callable[[int], dict[str, Any]] = lambda n: {}
+    seed: Callable[[int], dict[str, Any]] = lambda s: {}
+    defaults: Callable[[], dict[str, Any]] = lambda: {}
+    native: Callable[[Any], tuple[str | None, str, float | None, float | None]] = (
+        lambda stats: (None, "", None, None)
+    )
+    """``stats.extra_stats -> (verdict, raw status, primal value, dual bound)``; verdict is
+    ``optimal``, ``limit``, ``infeasible`` or None (unknown: trust cvxpy's label)."""
+
+
+def _scip_defaults() -> dict[str, Any]:
+    from modcore_plugins.scip import _ipopt_option_file
+
+    return {"scip_params": {"nlpi/ipopt/optfile": _ipopt_option_file()}}
+
+
+_SCIP_LIMITS = {"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit", "gaplimit", "sollimit",
+                "bestsollimit", "memlimit", "userinterrupt", "restartlimit"}
+
+
+def _scip_native(extra: Any) -> tuple[str | None, str, float | None, float | None]:
+    if not isinstance(extra, dict) or "scip_status" not in extra:
+        return None, "", None, None
+    raw = str(extra["scip_status"])
+    model = extra.get("model")
+    verdict = {"optimal": "optimal", "infeasible": "infeasible"}.get(raw, "limit" if raw in _SCIP_LIMITS else None)
+    primal = bound = None
+    if model is not None:
+        try:
+            primal = float(model.getPrimalbound()) if model.getNSols() else None
+            bound = float(model.getDualbound())
+        except Exception:  # noqa: BLE001 - statistics are optional
+            pass
+    return verdict, raw, primal, bound
+
+
+_GUROBI_VERDICT = {2: "optimal", 3: "infeasible", 4: "infeasible", 7: "limit", 8: "limit", 9: "limit",
+                   10: "limit", 11: "limit", 13: "limit", 16: "limit", 17: "limit"}
+
+
+def _gurobi_native(model: Any) -> tuple[str | None, str, float | None, float | None]:
+    try:
+        code = int(model.Status)
+    except Exception:  # noqa: BLE001
+        return None, "", None, None
+    primal = bound = None
+    try:
+        primal, bound = float(model.ObjVal), float(model.ObjBound)
+    except Exception:  # noqa: BLE001 - no incumbent
+        pass
+    return _GUROBI_VERDICT.get(code), f"gurobi status {code}", primal, bound
+
+
+def _cplex_native(model: Any) -> tuple[str | None, str, float | None, float | None]:
+    try:
+        raw = str(model.solution.get_status_string())
+    except Exception:  # noqa: BLE001
+        return None, "", None, None
+    low = raw.lower()
+    verdict = "infeasible" if "infeasible" in low else "optimal" if "optimal" in low and "tolerance" not in low else (
+        "limit" if "limit" in low or "tolerance" in low else None)
+    primal = bound = None
+    try:
+        primal = float(model.solution.get_objective_value())
+        bound = float(model.solution.MIP.get_best_objective())
+    except Exception:  # noqa: BLE001
+        pass
+    return verdict, raw, primal, bound
+
+
+def _merge(*tables: dict[str, Any]) -> dict[str, Any]:
+    """Merge keyword tables; nested dicts (``scip_params``, ``cplex_params``) are merged too."""
+    out: dict[str, Any] = {}
+    for table in tables:
+        for key, value in table.items():
+            if isinstance(value, dict) and isinstance(out.get(key), dict):
+                out[key] = {**out[key], **value}
+            else:
+                out[key] = value
+    return out
+
+
+SOLVER_PROFILES: dict[str, SolverProfile] = {
+    "SCIP": SolverProfile(
+        time_limit=lambda t: {"scip_params": {"limits/time": t}},
+        mip_gap=lambda g: {"scip_params": {"limits/gap": g}},
+        threads=lambda n: {"scip_params": {"lp/threads": n}},
+        seed=lambda s: {"scip_params": {"randomization/randomseedshift": s}},
+        defaults=_scip_defaults,
+        native=_scip_native,
+    ),
+    "GUROBI": SolverProfile(
+        time_limit=lambda t: {"TimeLimit": t},
+        mip_gap=lambda g: {"MIPGap": g},
+        threads=lambda n: {"Threads": n},
+        seed=lambda s: {"Seed": s},
+        native=_gurobi_native,
+    ),
+    "CPLEX": SolverProfile(
+        time_limit=lambda t: {"cplex_params": {"timelimit": t}},
+        mip_gap=lambda g: {"cplex_params": {"mip.tolerances.mipgap": g}},
+        threads=lambda n: {"cplex_params": {"threads": n}},
+        seed=lambda s: {"cplex_params": {"randomseed": s}},
+        native=_cplex_native,
+    ),
+    "MOSEK": SolverProfile(
+        time_limit=lambda t: {"mosek_params": {"MSK_DPAR_OPTIMIZER_MAX_TIME": t}},
+        mip_gap=lambda g: {"mosek_params": {"MSK_DPAR_MIO_TOL_REL_GAP": g}},
+        threads=lambda n: {"mosek_params": {"MSK_IPAR_NUM_THREADS": n}},
+    ),
+    "XPRESS": SolverProfile(
+        time_limit=lambda t: {"timelimit": t},
+        mip_gap=lambda g: {"miprelstop": g},
+        threads=lambda n: {"threads": n},
+    ),
+    "COPT": SolverProfile(
+        time_limit=lambda t: {"TimeLimit": t},
+        mip_gap=lambda g: {"RelGap": g},
+        threads=lambda n: {"Threads": n},
+    ),
+}
+"""Per-solver mapping of the common options.  GUROBI and CPLEX were run here on tiny models;
+MOSEK, XPRESS and COPT follow their documentation and are untested on this machine."""
+
+
+def miqp_capable_solvers() -> list[str]:
+    """cvxpy's solvers that take a mixed-integer (convex) QP, installed or not, by cvxpy's own metadata."""
+    from cvxpy.reductions.solvers import defines
+
+    capable = set(defines.MI_SOCP_SOLVERS)
+    capable |= {name for name, solver in defines.SOLVER_MAP_QP.items() if getattr(solver, "MIP_CAPABLE", False)}
+    capable.discard("ECOS_BB")  # cvxpy itself warns that it is unreliable
+    return sorted(capable)
+
+
+def installed_miqp_solvers() -> list[str]:
+    """The installed cvxpy solvers that take a mixed-integer QP."""
+    import cvxpy
+
+    return sorted(set(cvxpy.installed_solvers()) & set(miqp_capable_solvers()))
+
+
+OBJECTIVE_FORMS = ("auto", "blocks", "separable", "sum_squares", "quad_form")
+
+
+class CvxpyBackend(Backend):
+    """Exact MIQP through cvxpy and an MIQP-capable solver (SCIP by default)."""
+
+    name = "cvxpy"
+    description = "cvxpy with an MIQP-capable solver (SCIP by default; GUROBI, CPLEX, MOSEK, XPRESS when installed)"
+    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False, exact=True, indicator=False)
+    requires_modules = ("cvxpy",)
+    option_defaults = {"solver": "SCIP", "solver_options": {}, "objective": "auto"}
+    option_help = {
+        "solver": "cvxpy solver name taking MIQP (SCIP, GUROBI, CPLEX, MOSEK, XPRESS, COPT)",
+        "solver_options": "keyword options passed to problem.solve, e.g. {scip_params = {'limits/nodes' = 1000}}",
+        "objective": "how the squares are written: 'blocks' (one sum of squares per model block; 'auto' when P is "
+        "diagonal), 'separable' (one cone per term), 'sum_squares' (one for all) or 'quad_form'",
+    }
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        self.options["solver"] = str(self.options["solver"]).upper()
+        if self.options["objective"] not in OBJECTIVE_FORMS:
+            raise ConfigError(
+                f"backend 'cvxpy': option 'objective' is {self.options['objective']!r}; "
+                f"choose one of {', '.join(OBJECTIVE_FORMS)}"
+            )
+        solver = self.options["solver"]
+        if solver not in miqp_capable_solvers():
+            raise ConfigError(
+                f"backend 'cvxpy': solver {solver!r} cannot take a mixed-integer QP; "
+                f"installed solvers that can: {', '.join(installed_miqp_solvers()) or 'none'} "
+                f"(all that can: {', '.join(miqp_capable_solvers())})"
+            )
+
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        import cvxpy as cp
+
+        start = time.perf_counter()
+        solver = self.options["solver"]
+        if solver not in cp.installed_solvers():
+            raise ConfigError(
+                f"backend 'cvxpy': solver {solver!r} is not installed; installed solvers that take MIQP: "
+                f"{', '.join(installed_miqp_solvers()) or 'none'}"
+            )
+        problem, x = self._problem(cp, model)
+        kwargs = self._solve_kwargs(options)
+        try:
+            with warnings.catch_warnings():
+                # "Solution may be inaccurate": the status is read from the solver's own statistics below
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+                problem.solve(solver=solver, verbose=options.verbose, **kwargs)
+        except cp.error.SolverError as exc:
+            elapsed = time.perf_counter() - start
+            stopped = options.time_limit is not None and elapsed >= 0.9 * options.time_limit
+            return BackendResult(
+                Status.NO_SOLUTION if stopped else Status.ERROR,
+                wall_seconds=elapsed,
+                message=f"cvxpy/{solver}: {exc}" + (" (time limit reached without a solution)" if stopped else ""),
+                details={"cvxpy_status": "solver_error"},
+            )
+        return self._outcome(model, problem, x, start)
+
+    # ---- building -------------------------------------------------------------------------------
+    def _problem(self, cp: Any, model: MIQPModel) -> tuple[Any, Any]:
+        import scipy.sparse as sp
+
+        n = model.n_variables
+        binary = np.flatnonzero(model.binary)
+        continuous = np.flatnonzero(~model.binary)
+        # x = S_c xc + S_b xb: one continuous and one boolean vector (an index list for ``boolean=`` is
+        # read differently across cvxpy versions; a whole boolean variable is not)
+        parts = []
+        if continuous.size:
+            xc = cp.Variable(continuous.size, name="x_continuous")
+            parts.append(sp.csc_matrix((np.ones(continuous.size), (continuous, np.arange(continuous.size))),
+                                       shape=(n, continuous.size)) @ xc)
+        if binary.size:
+            xb = cp.Variable(binary.size, boolean=True, name="x_binary")
+            parts.append(sp.csc_matrix((np.ones(binary.size), (binary, np.arange(binary.size))),
+                                       shape=(n, binary.size)) @ xb)
+        x = parts[0] if len(parts) == 1 else parts[0] + parts[1]
+        constraints = []
+        lb, ub = model.lb, model.ub
+        has_lb, has_ub = np.isfinite(lb), np.isfinite(ub)
+        if has_lb.any():
+            constraints.append(x[np.flatnonzero(has_lb)] >= lb[has_lb])
+        if has_ub.any():
+            constraints.append(x[np.flatnonzero(has_ub)] <= ub[has_ub])
+        a, lower, upper = model.A.tocsr(), model.row_lower, model.row_upper
+        equal = np.isfinite(lower) & (lower == upper)
+        if equal.any():
+            constraints.append(a[equal] @ x == lower[equal])
+        only_upper = np.isfinite(upper) & ~equal
+        only_lower = np.isfinite(lower) & ~equal
+        if only_upper.any():
+            constraints.append(a[only_upper] @ x <= upper[only_upper])
+        if only_lower.any():
+            constraints.append(a[only_lower] @ x >= lower[only_lower])
+        objective = model.q @ x + model.constant
+        mode = self.options["objective"]
+        if model.has_quadratic_objective:
+            if mode in ("separable", "blocks", "sum_squares") or (mode == "auto" and model.is_separable):
+                if not model.is_separable:
+                    raise ConfigError(f"backend 'cvxpy': objective {mode!r} needs a diagonal P; use 'quad_form'")
+                weights = 0.5 * model.P.diagonal()
+                for used in _square_groups(model, weights, "blocks" if mode == "auto" else mode):
+                    if mode == "separable":
+                        objective = objective + cp.sum(cp.multiply(weights[used], cp.square(x[used])))
+                    else:
+                        objective = objective + cp.sum_squares(cp.multiply(np.sqrt(weights[used]), x[used]))
+            else:
+                objective = objective + 0.5 * cp.quad_form(x, cp.psd_wrap(model.P))
+        return cp.Problem(cp.Minimize(objective), constraints), x
+
+    def _solve_kwargs(self, options: SolveOptions) -> dict[str, Any]:
+        profile = SOLVER_PROFILES.get(self.options["solver"], SolverProfile())
+        tables = [profile.defaults()]
+        if options.time_limit is not None:
+            tables.append(profile.time_limit(float(options.time_limit)))
+        if options.mip_gap is not None:
+            tables.append(profile.mip_gap(float(options.mip_gap)))
+        if options.threads is not None:
+            tables.append(profile.threads(int(options.threads)))
+        if options.seed is not None:
+            tables.append(profile.seed(int(options.seed)))
+        tables.append(dict(self.options["solver_options"]))
+        return _merge(*tables)
+
+    # ---- reading back ----------------------------------------------------------------------------
+    def _outcome(self, model: MIQPModel, problem: Any, x: Any, start: float) -> BackendResult:
+        import cvxpy as cp
+
+        label = str(problem.status)
+        stats = problem.solver_stats
+        profile = SOLVER_PROFILES.get(self.options["solver"], SolverProfile())
+        verdict, raw, primal, bound = profile.native(getattr(stats, "extra_stats", None))
+        values = None if x.value is None else np.asarray(x.value, float).reshape(-1)
+        if values is not None and not np.all(np.isfinite(values)):
+            values = None
+        if values is not None:
+            values = values.copy()
+            values[model.binary] = np.round(values[model.binary])
+        objective = None if values is None else model.objective_value(values)
+        status = self._status(cp, label, verdict, values is not None)
+        if not status.has_solution:
+            values = objective = None
+        best_bound = None
+        if bound is not None and np.isfinite(bound) and abs(bound) < 1e19 and primal is not None and objective is not None:
+            best_bound = bound + (objective - primal)  # the solver's objective is cvxpy's, shifted by a constant
+        gap = relative_gap(objective, best_bound)
+        if gap is None and status is Status.OPTIMAL:
+            gap = 0.0
+        return BackendResult(
+            status=status,
+            x=values,
+            objective=objective,
+            best_bound=best_bound,
+            gap=gap,
+            wall_seconds=time.perf_counter() - start,
+            message=f"cvxpy/{self.options['solver']} status {label}" + (f" (solver: {raw})" if raw else ""),
+            details={"cvxpy_status": label, "solver_status": raw, "solver_seconds": getattr(stats, "solve_time", None)},
+        )
+
+    @staticmethod
+    def _status(cp: Any, label: str, verdict: str | None, has_x: bool) -> Status:
+        """Status from the solver's own verdict when known, else from cvxpy's label."""
+        if verdict == "optimal":
+            return Status.OPTIMAL if has_x else Status.ERROR
+        if verdict == "limit":
+            return Status.FEASIBLE if has_x else Status.NO_SOLUTION
+        if verdict == "infeasible":
+            return Status.INFEASIBLE
+        if label == cp.OPTIMAL:
+            return Status.OPTIMAL if has_x else Status.ERROR
+        if label in (cp.OPTIMAL_INACCURATE, cp.USER_LIMIT):
+            return Status.FEASIBLE if has_x else Status.NO_SOLUTION
+        if label in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+            return Status.INFEASIBLE
+        return Status.ERROR
+
+
+def _square_groups(model: MIQPModel, weights: np.ndarray, mode: str) -> list[np.ndarray]:
+    """Indices of the squared terms, grouped: one group per model block (``blocks``), one in all, or all apart."""
+    used = np.flatnonzero(weights)
+    if mode in ("separable", "sum_squares"):
+        return [used] if mode == "separable" else [used]
+    groups = []
+    taken = np.zeros(model.n_variables, bool)
+    for index in model.blocks.values():
+        members = np.intersect1d(np.asarray(index).reshape(-1), used)
+        if members.size:
+            groups.append(members)
+            taken[members] = True
+    rest = used[~taken[used]]
+    return groups + ([rest] if rest.size else [])
+
+
+@hookimpl
+def modcore_register_backends(registry) -> None:  # type: ignore[no-untyped-def]
+    """Register the cvxpy backend."""
+    registry.add_backend(CvxpyBackend)

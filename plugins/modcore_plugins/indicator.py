@@ -1,0 +1,104 @@
+"""Indicator-constraint collision encoding (``indicator``): no big-M at all.
+
+For every obstacle ``i``, step ``k`` and side ``j`` a binary ``z_j`` switches
+the side's row on:
+
+    z_j = 1  ->  s_j >= R          (an indicator row, ``model.add_rows(..., indicator=(z, 1))``)
+    z_1 + z_2 + z_3 + z_4 >= 1     (at least one side holds)
+
+with ``s_j = ±(p_a - o_a)`` the signed distance of side ``j`` (right of,
+left of, above, below the obstacle) and ``R = r_robot + r_i``.  With
+``z_j = 0`` the row is simply absent, so there is no M to choose: the solver
+(SCIP's indicator handler) works the implication out itself, from the
+variables' bounds, by branching and propagation, or with its own
+linearisation.  The feasible set is the disjunction
+``max(|dx|, |dy|) >= R`` exactly as in ``bigm``, so the optimum is the same.
+
+Pairs and sides the model's per-step reachable boxes rule out are removed
+first (:func:`modcore_plugins.bigm_tight.side_reach`): a pair with a side
+that always holds gets nothing; a side that can never hold is dropped; a
+pair with one possible side gets that side as a plain row without a binary;
+a pair where no side can hold keeps all four (the model is then infeasible,
+as the scene is).
+
+The rows are indicator rows, so the encoding ``requires`` the backend
+feature ``"indicator"``: the planner refuses a backend that does not
+declare it (``Capabilities.indicator``), before anything is solved.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.model import MIQPModel
+from modcore.plugin import hookimpl
+from modcore_plugins.bigm_tight import SIDES, side_reach
+
+
+class IndicatorEncoding(CollisionEncoding):
+    """One binary per obstacle, step and side, ``z = 1 -> side holds``, at least one side on; no big-M."""
+
+    name = "indicator"
+    description = "indicator constraints z = 1 -> side holds, at least one side per pair; no big-M (needs a backend with indicators)"
+    requires = frozenset({"binary", "indicator"})
+
+    def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        if context.n_obstacles == 0 or len(context.steps) == 0:
+            return EncodingReport(0, 0, {"pairs": 0})
+        reach = side_reach(model, context)
+        needs = reach.pair_needs_encoding  # (n, S)
+        keep = reach.possible & needs[..., None]  # (n, S, 4)
+        count = keep.sum(axis=2)
+        switched = keep & (count[..., None] > 1)  # sides with their own binary
+        plain = keep & (count[..., None] == 1)  # the only possible side of a pair: a plain row
+        rows_before = model.n_rows
+
+        i_z, s_z, j_z = np.nonzero(switched)
+        z = model.add_variables("indicator_side", len(i_z), binary=True)
+        robot = context.robot_position[reach.steps]
+        obstacle = context.obstacle_position[:, reach.steps]
+        axis_of = np.array([a for a, _ in SIDES])
+        sign_of = np.array([g for _, g in SIDES])
+
+        def side_terms(i: np.ndarray, s: np.ndarray, j: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+            axis, sign = axis_of[j], sign_of[j]
+            return [(sign, robot[s, axis]), (-sign, obstacle[i, s, axis])]
+
+        model.add_rows(
+            "indicator_separation",
+            side_terms(i_z, s_z, j_z),
+            lower=reach.separation[i_z, s_z, j_z],
+            indicator=(z, 1.0),
+        )
+        i_p, s_p, j_p = np.nonzero(plain)
+        model.add_rows("indicator_only_side", side_terms(i_p, s_p, j_p), lower=reach.separation[i_p, s_p, j_p])
+
+        # At least one side on: sum of the pair's z >= 1.
+        z_of = np.full(keep.shape, -1, dtype=np.int64)
+        z_of[i_z, s_z, j_z] = z
+        pairs_i, pairs_s = np.nonzero(count > 1)
+        sides = z_of[pairs_i, pairs_s]  # (P, 4), -1 where no binary
+        model.add_rows(
+            "indicator_one_side",
+            [((sides[:, j] >= 0).astype(float), np.maximum(sides[:, j], 0)) for j in range(4)],
+            lower=1.0,
+        )
+        total = int(needs.size)
+        return EncodingReport(
+            int(z.size),
+            model.n_rows - rows_before,
+            {
+                "pairs": total,
+                "pairs_encoded": int(needs.sum()),
+                "pairs_never_close": total - int(needs.sum()),
+                "sides_dropped": int((needs[..., None] & ~reach.possible).sum()),
+                "indicator_rows": int(len(i_z)),
+            },
+        )
+
+
+@hookimpl
+def modcore_register_encodings(registry) -> None:  # type: ignore[no-untyped-def]
+    """Register the indicator encoding."""
+    registry.add_encoding(IndicatorEncoding)

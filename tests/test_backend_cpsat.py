@@ -1,0 +1,205 @@
+"""The CP-SAT backend and its grid (modcore_plugins.discretise): inner/outer rows, grids, offsets, polish, status."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from modcore import Scene, SolveConfig
+from modcore.backend import SolveOptions, Status
+from modcore.errors import ConfigError
+from modcore.planner import Planner
+from modcore.plugin import default_registry
+from modcore.scene import ObstacleSpec, RobotSpec
+
+pytest.importorskip("ortools")
+pytest.importorskip("qpsolvers")
+
+from modcore_plugins.discretise import (  # noqa: E402 - after the skips
+    GridError,
+    build_grid_map,
+    integer_rows,
+    rational_unit,
+)
+
+LIMIT = 20.0
+
+
+def cpsat(**options):  # type: ignore[no-untyped-def]
+    return default_registry().get("backend", "cpsat")(**options)
+
+
+def single(start=(0.0, 0.0), obstacle=(1.5, 0.05)) -> Scene:  # type: ignore[no-untyped-def]
+    robot = RobotSpec("single_integrator", 0.2, start, (3.0, 0.0), 1.0, bounds={"x": (-0.5, 3.5), "y": (-0.4, 0.4)})
+    return Scene("cpsat_single", 9, 0.5, robot, (ObstacleSpec("A", obstacle, 0.3, 1.0),))
+
+
+def double() -> Scene:
+    robot = RobotSpec("double_integrator", 0.2, (0.0, 0.0), (2.5, 0.0), 1.0, bounds={"x": (-0.5, 3.0), "y": (-0.4, 0.4)},
+                      v_max=1.0)
+    return Scene("cpsat_double", 9, 0.5, robot, (ObstacleSpec("A", (1.25, 0.05), 0.3, 1.0),))
+
+
+def infeasible() -> Scene:
+    """The double integrator cannot stop before a fixed wall (see modcore.testing.references.infeasible_walled_goal)."""
+    robot = RobotSpec("double_integrator", 0.1, (0.0, 0.0), (3.5, 0.0), 0.5, bounds={"x": (-1.0, 4.0), "y": (-1.0, 1.0)},
+                      start_state=(0.0, 0.0, 1.0, 0.0))
+    return Scene("cpsat_infeasible", 8, 0.5, robot, (ObstacleSpec("W", (1.4, 0.0), 1.0, 0.0),))
+
+
+def built(scene: Scene, encoding: str = "bigm"):  # type: ignore[no-untyped-def]
+    return Planner(SolveConfig(encoding=encoding)).build(scene)
+
+
+@pytest.fixture(scope="module")
+def reference():  # type: ignore[no-untyped-def]
+    """SCIP's optimum of the single-integrator scene (the exact reference)."""
+    pytest.importorskip("pyscipopt")
+    b = built(single())
+    outcome = default_registry().get("backend", "scip")().solve(b.model, SolveOptions(time_limit=LIMIT))
+    assert outcome.status is Status.OPTIMAL
+    return b, outcome
+
+
+# ---- the grid, solver-free --------------------------------------------------------------------------
+def test_rational_unit_finds_the_common_unit() -> None:
+    unit, integers = rational_unit([0.05, 0.05, 0.025])
+    assert unit == pytest.approx(0.025) and integers == [2, 2, 1]
+    assert rational_unit([1.0, np.sqrt(2.0)]) is None
+
+
+def test_grids_follow_the_dynamics() -> None:
+    single_grids = build_grid_map(built(single()).model, 0.05).class_grids
+    assert single_grids["robot_state[0]"] == pytest.approx(0.05)
+    assert single_grids["robot_control[0]"] == pytest.approx(0.05 / 0.5)  # u = grid / tau
+    assert single_grids["robot_step[0]"] == pytest.approx(0.05)
+    double_grids = build_grid_map(built(double()).model, 0.05).class_grids
+    assert double_grids["robot_state[2]"] == pytest.approx(0.05 / 0.5)  # velocity = grid / tau
+    assert double_grids["robot_control[0]"] == pytest.approx(0.05 / 0.25)  # acceleration = grid / tau^2
+    seeded = build_grid_map(built(single()).model, 0.05, block_grids={"obstacle_velocity": 0.02}).class_grids
+    assert seeded["obstacle_velocity[1]"] == pytest.approx(0.02) and seeded["obstacle_state[1]"] == pytest.approx(0.01)
+
+
+def test_equality_rows_are_exact_in_integers() -> None:
+    model = built(double()).model
+    gmap = build_grid_map(model, 0.05)
+    rows = integer_rows(model, gmap)
+    for name in ("robot_dynamics", "obstacle_dynamics", "robot_step"):
+        group = model.row_groups[name]
+        assert all(r.exact for r in rows[group.start:group.start + group.count]), name
+
+
+def test_an_inconsistent_velocity_grid_is_refused_by_name() -> None:
+    model = built(single()).model
+    with pytest.raises(GridError, match="(?s)robot_dynamics.*velocity_grid"):
+        grids = {"robot_state": 0.05, "robot_control": 0.1 * np.sqrt(2.0)}
+        integer_rows(model, build_grid_map(model, 0.05, block_grids=grids))
+
+
+def test_offsets_put_an_off_grid_start_on_the_grid() -> None:
+    model = built(single(start=(0.013, -0.021), obstacle=(1.517, 0.043))).model
+    gmap = build_grid_map(model, 0.05)
+    state = model.blocks["robot_state"]
+    # the start is fixed and exact; standing still (the same offsets at every step) is on the grid
+    assert gmap.offset[state[0, 0]] == pytest.approx(0.013) and gmap.fixed[state[0, 0]]
+    assert np.allclose(gmap.to_x(np.zeros(model.n_variables))[state[1:, 0]] % 0.05, 0.013, atol=1e-12)
+    control = model.blocks["robot_control"]
+    assert np.allclose(gmap.offset[control], 0.0)  # zero motion stays representable
+
+
+def test_inner_rows_hold_at_every_grid_solution_and_outer_rows_at_every_solution(reference) -> None:  # type: ignore[no-untyped-def]
+    b, outcome = reference
+    model = b.model
+    gmap = build_grid_map(model, 0.05)
+    # outer: the nearest grid point of the exact optimum satisfies every outer row
+    z = np.round((outcome.x - gmap.offset) / gmap.grid)
+    z[gmap.fixed] = 0
+    for row in integer_rows(model, gmap, outer=True):
+        value = float(row.coefs @ z[row.cols]) if row.cols.size else 0.0
+        assert row.lower is None or value >= row.lower, row
+        assert row.upper is None or value <= row.upper, row
+    # inner: CP-SAT's grid solution (polish off) is feasible in the model itself
+    result = cpsat(polish=False).solve(model, SolveOptions(time_limit=LIMIT))
+    assert result.status is Status.FEASIBLE and model.max_violation(result.x) <= 1e-9
+
+
+# ---- the backend ----------------------------------------------------------------------------------------
+@pytest.mark.solver
+def test_cpsat_polished_result_is_verified_and_within_tolerance(reference) -> None:  # type: ignore[no-untyped-def]
+    b, outcome = reference
+    exact = b.model.objective_value(outcome.x)
+    result = Planner(SolveConfig(backend="cpsat", time_limit=LIMIT)).solve(single())
+    assert result.status is Status.FEASIBLE and result.verification["ok"], result.message
+    details = result.extra["backend"]
+    assert details["polished_objective"] <= details["discretised_objective"] + 1e-9
+    assert set(details["grid"]) >= {"robot_state[0]", "robot_control[0]", "obstacle_velocity[0]"}
+    backend = cpsat()
+    assert abs(result.objective - exact) / exact <= backend.capabilities.tolerance
+    assert result.best_bound is None or result.best_bound <= exact + 1e-6  # only a valid bound is reported
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("binary_rows", ["linear", "enforce"])
+@pytest.mark.parametrize("squares", ["secants", "table"])
+def test_cpsat_formulations_agree(reference, binary_rows: str, squares: str) -> None:  # type: ignore[no-untyped-def]
+    b, outcome = reference
+    exact = b.model.objective_value(outcome.x)
+    result = cpsat(binary_rows=binary_rows, squares=squares).solve(b.model, SolveOptions(time_limit=LIMIT))
+    assert result.status is Status.FEASIBLE and b.model.max_violation(result.x) <= 1e-6
+    assert abs(result.objective - exact) / exact <= cpsat().capabilities.tolerance
+
+
+@pytest.mark.solver
+def test_cpsat_takes_indicator_rows(reference) -> None:  # type: ignore[no-untyped-def]
+    b, outcome = reference
+    exact = b.model.objective_value(outcome.x)
+    result = Planner(SolveConfig(backend="cpsat", encoding="indicator", time_limit=LIMIT)).solve(single())
+    assert result.status is Status.FEASIBLE and result.verification["ok"], result.message
+    assert abs(result.objective - exact) / exact <= cpsat().capabilities.tolerance
+
+
+@pytest.mark.solver
+def test_cpsat_double_integrator() -> None:
+    pytest.importorskip("pyscipopt")
+    scene = double()
+    exact = Planner(SolveConfig(backend="scip", time_limit=LIMIT)).solve(scene)
+    result = Planner(SolveConfig(backend="cpsat", time_limit=LIMIT)).solve(scene)
+    assert result.status is Status.FEASIBLE and result.verification["ok"], result.message
+    assert abs(result.objective - exact.objective) / exact.objective <= cpsat().capabilities.tolerance
+
+
+@pytest.mark.solver
+def test_cpsat_proves_infeasibility_through_the_outer_grid() -> None:
+    result = cpsat().solve(built(infeasible()).model, SolveOptions(time_limit=LIMIT))
+    assert result.status is Status.INFEASIBLE, result.message
+    assert result.details["outer_status"] == "INFEASIBLE" and "outer grid" in result.message
+
+
+@pytest.mark.solver
+def test_cpsat_keeps_a_warm_start() -> None:
+    from modcore.testing.references import stand_still_objective, stand_still_result, time_limit_scene
+
+    scene = time_limit_scene()
+    start_j = stand_still_objective(scene)
+    planner = Planner(SolveConfig(backend="cpsat"))
+    result = planner.solve_window(scene, time_limit=2.0, warm_start=stand_still_result(scene))
+    assert result.status is Status.FEASIBLE and result.objective <= start_j * (1 + 1e-9)
+
+
+def test_cpsat_options_are_checked() -> None:
+    with pytest.raises(ConfigError, match="grid"):
+        cpsat(grid=-0.1)
+    with pytest.raises(ConfigError, match="squares.*secants"):
+        cpsat(squares="cubes")
+    with pytest.raises(ConfigError, match="binary_rows"):
+        cpsat(binary_rows="maybe")
+    with pytest.raises(ConfigError, match="num_workers"):
+        cpsat(num_workers=0)
+    assert cpsat(grid=0.1).capabilities.tolerance == pytest.approx(2 * cpsat().capabilities.tolerance)
+    caps = type(cpsat()).capabilities
+    assert not caps.exact and caps.binary and caps.warm_start and caps.indicator
+
+
+def test_cpsat_refuses_a_raw_parameter_cp_sat_does_not_know() -> None:
+    with pytest.raises(ConfigError, match="no_such_parameter"):
+        cpsat(parameters={"no_such_parameter": 1}).solve(built(single()).model, SolveOptions(time_limit=5))
