@@ -52,13 +52,15 @@ class ScipBackend(Backend):
 
     name = "scip"
     description = "SCIP branch-and-bound through pyscipopt (exact)"
-    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=False)
+    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
+                                lazy=True)
     requires_modules = ("pyscipopt",)
-    option_defaults = {"parameters": {}, "ipopt_workaround": True, "separable_objective": True}
+    option_defaults = {"parameters": {}, "ipopt_workaround": True, "separable_objective": True, "lazy_rows": True}
     option_help = {
         "parameters": "raw SCIP parameters, e.g. {'limits/nodes' = 1000}",
         "ipopt_workaround": "pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap corruption seen here)",
         "separable_objective": "one epigraph variable per squared term (tighter relaxation)",
+        "lazy_rows": "give lazy rows to a constraint handler that adds them where violated (else up front)",
     }
 
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
@@ -69,16 +71,22 @@ class ScipBackend(Backend):
         if not options.verbose:
             scip.hideOutput()
         self._set_parameters(scip, options, start)
+        root = _RootBound.install(scip)
         variables = self._add_variables(scip, model)
         self._add_rows(scip, model, variables)
         self._add_objective(scip, model, variables)
+        lazy = self._install_lazy_rows(scip, model, variables)
         if options.warm_start is not None:
             self._add_warm_start(scip, model, variables, options.warm_start)
         if options.time_limit is not None:
             remaining = max(0.01, options.time_limit - (time.perf_counter() - start))
             scip.setParam("limits/time", remaining)
         scip.optimize()
-        return self._outcome(scip, model, variables, start)
+        outcome = self._outcome(scip, model, variables, start)
+        outcome.details["root_bound"] = root.value(scip)
+        if lazy is not None:
+            outcome.details["lazy"] = lazy.stats.as_dict()
+        return outcome
 
     # ---- building ------------------------------------------------------------------
     def _set_parameters(self, scip: Any, options: SolveOptions, start: float) -> None:
@@ -108,10 +116,32 @@ class ScipBackend(Backend):
 
         a = model.A.tocsr()
         lower, upper = model.row_lower, model.row_upper
-        for r in range(model.n_rows):
+        indicator, indicator_value = model.row_indicator, model.row_indicator_value
+        for r in np.flatnonzero(~self._lazy_row_mask(model)):
             begin, end = a.indptr[r], a.indptr[r + 1]
             terms = {Term(variables[c]): float(v) for c, v in zip(a.indices[begin:end], a.data[begin:end])}
+            if indicator[r] >= 0:
+                self._add_indicator_row(scip, terms, lower[r], upper[r], variables[indicator[r]],
+                                        indicator_value[r] == 1, f"r{r}")
+                continue
             scip.addCons(ExprCons(Expr(terms), lhs=_bound(lower[r]), rhs=_bound(upper[r])), name=f"r{r}")
+
+    @staticmethod
+    def _add_indicator_row(scip: Any, terms: dict, lower: float, upper: float, binary: Any, active_one: bool,
+                           name: str) -> None:
+        """``binary = (1 if active_one else 0) -> lower <= sum terms <= upper``: one indicator constraint per finite side."""
+        from pyscipopt.scip import Expr, ExprCons
+
+        if not terms:  # a constant row: it either always holds or forbids its binary's value
+            if lower > 0 or upper < 0:
+                scip.addCons(binary == (0.0 if active_one else 1.0), name=f"{name}_off")
+            return
+        if math.isfinite(lower):
+            scip.addConsIndicator(ExprCons(Expr(terms), lhs=float(lower)), binvar=binary, activeone=active_one,
+                                  name=f"{name}_lo")
+        if math.isfinite(upper):
+            scip.addConsIndicator(ExprCons(Expr(terms), rhs=float(upper)), binvar=binary, activeone=active_one,
+                                  name=f"{name}_up")
 
     def _add_objective(self, scip: Any, model: MIQPModel, variables: list[Any]) -> None:
         p = model.P.tocoo()
@@ -146,6 +176,23 @@ class ScipBackend(Backend):
             value = float(np.round(x0[j])) if model.binary[j] else float(x0[j])
             scip.setSolVal(sol, variables[j], value)
         scip.addSol(sol)
+
+    def _lazy_row_mask(self, model: MIQPModel) -> np.ndarray:
+        """Rows left to the lazy-row constraint handler (none with option ``lazy_rows`` off)."""
+        if not self.options["lazy_rows"]:
+            return np.zeros(model.n_rows, bool)
+        from modcore_plugins.scip_lazy import lazy_row_mask
+
+        return lazy_row_mask(model)
+
+    def _install_lazy_rows(self, scip: Any, model: MIQPModel, variables: list[Any]) -> Any:
+        """The constraint handler of the lazy rows (``modcore_plugins.scip_lazy``), or None without any."""
+        rows = np.flatnonzero(self._lazy_row_mask(model))
+        if rows.size == 0:
+            return None
+        from modcore_plugins.scip_lazy import install
+
+        return install(scip, model, variables, rows)
 
     # ---- reading back ----------------------------------------------------------------
     def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
@@ -185,6 +232,53 @@ def _gap(status: Status, objective: float | None, bound: float) -> float | None:
     if gap is None and status is Status.OPTIMAL:
         return 0.0
     return gap
+
+
+def _finite_bound(value: float) -> float | None:
+    return float(value) if math.isfinite(value) and abs(value) < 1e19 else None
+
+
+class _RootBound:
+    """Records SCIP's dual bound each time a root node is solved (``details["root_bound"]``).
+
+    ``getDualboundRoot`` alone is lost after a restart (it reads 1e20 then),
+    so an event handler on NODESOLVED keeps the best bound seen at depth 0;
+    without any (solved in presolve) it falls back to ``getDualboundRoot``.
+    """
+
+    def __init__(self) -> None:
+        self.best: float | None = None
+
+    @classmethod
+    def install(cls, scip: Any) -> "_RootBound":
+        from pyscipopt import SCIP_EVENTTYPE, Eventhdlr
+
+        recorder = cls()
+
+        class Handler(Eventhdlr):  # type: ignore[misc]
+            def eventinit(self) -> None:
+                self.model.catchEvent(SCIP_EVENTTYPE.NODESOLVED, self)
+
+            def eventexit(self) -> None:
+                self.model.dropEvent(SCIP_EVENTTYPE.NODESOLVED, self)
+
+            def eventexec(self, event: Any) -> None:
+                if event.getNode().getDepth() == 0:
+                    bound = _finite_bound(self.model.getDualbound())
+                    if bound is not None and (recorder.best is None or bound > recorder.best):
+                        recorder.best = bound
+
+        scip.includeEventhdlr(Handler(), "modcore_root_bound", "records the dual bound at the root node")
+        return recorder
+
+    def value(self, scip: Any) -> float | None:
+        """The root bound: the best seen at a solved root node, else SCIP's own (None when unknown)."""
+        if self.best is not None:
+            return self.best
+        try:
+            return _finite_bound(scip.getDualboundRoot())
+        except Exception:  # noqa: BLE001 -- not available at this stage of the solve
+            return None
 
 
 def pyscipopt_quicksum(terms: Any) -> Any:
