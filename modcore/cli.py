@@ -108,6 +108,67 @@ def build_parser() -> argparse.ArgumentParser:
                        help="a check expected to fail, with the reason (repeatable)")
     check.add_argument("--strict", action="store_true", help="a skipped check fails unless expected (CI)")
     check.add_argument("--list", action="store_true", help="list the checks that apply, run nothing")
+
+    bench = sub.add_parser("bench", help="run a matrix of solves, store every run, print the paper's Table 1")
+    bench.add_argument("matrix", nargs="?", help="matrix TOML file (scenes, backends, slices, robot_models, ...)")
+    bench.add_argument("--scene", action="append", dest="scenes", metavar="FILE",
+                       help="a scene file (repeatable; replaces the matrix's scenes)")
+    bench.add_argument("--backends", help="comma-separated backend plugins (default scip)")
+    bench.add_argument("--encodings", help="comma-separated encoding plugins (default bigm)")
+    bench.add_argument("--slicings", help="comma-separated slicing plugins (default uniform)")
+    bench.add_argument("--slices", help="values of m, e.g. 1-5 or 1,2,4 (default 1)")
+    bench.add_argument("--robot-models", help="comma-separated robot models replacing each scene's, "
+                       "e.g. single_integrator,double_integrator (default: the scene's)")
+    bench.add_argument("--alpha-o", help="comma-separated alpha_o values replacing each scene's")
+    bench.add_argument("--time-limit", type=_positive_float, help="time limit per run, seconds (default 60)")
+    bench.add_argument("--repeats", type=_integer(1), help="runs of each cell (default 1)")
+    bench.add_argument("--mip-gap", type=_nonnegative_float, help="relative gap at which to stop")
+    bench.add_argument("--seed", type=_integer(0), help="solver random seed")
+    bench.add_argument("--workers", type=_integer(1), help="local child processes at once (default 1)")
+    bench.add_argument("--kill-after", type=_positive_float,
+                       help="kill a run's process after this many seconds (default time limit x 1.5 + 30)")
+    bench.add_argument("--dask", metavar="ADDRESS", help="run on this Dask scheduler (needs modcore[dask])")
+    bench.add_argument("--store", default="bench.sqlite", help="SQLite file of runs, appended to (default bench.sqlite)")
+    bench.add_argument("--csv", help="also export the matrix's runs to this CSV file")
+    bench.add_argument("--figures", metavar="DIR", help="write the Figs. 5/6 grid and the trade-off chart here")
+    bench.add_argument("--rerun", action="store_true", help="run finished cells again (rows are appended)")
+    bench.add_argument("--report-only", action="store_true", help="run nothing; report what the store holds")
+    bench.add_argument("--details", action="store_true", help="also list every run (moved obstacles, displacement)")
+    bench.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    bench.add_argument("--quiet", action="store_true", help="no progress lines")
+
+    scene = sub.add_parser("scene", help="generate a scene file (random clutter, a grid, letters)")
+    kinds = scene.add_subparsers(dest="kind", required=True, parser_class=_Parser)
+    random_p = kinds.add_parser("random", help="N obstacles at random in a W x H workspace, from a seed")
+    random_p.add_argument("--obstacles", type=_integer(0), required=True, help="number of obstacles")
+    random_p.add_argument("--seed", type=_integer(0), required=True, help="random seed (numpy default_rng)")
+    random_p.add_argument("--width", type=_positive_float, default=24.0, help="workspace width, m (default 24)")
+    random_p.add_argument("--height", type=_positive_float, default=24.0, help="workspace height, m (default 24)")
+    random_p.add_argument("--radius", type=_positive_float, nargs=2, default=(0.6, 1.0), metavar=("LOW", "HIGH"),
+                          help="obstacle radii drawn uniformly from [LOW, HIGH] (default 0.6 1.0)")
+    grid_p = kinds.add_parser("grid", help="a ROWS x COLUMNS block of obstacles between start and goal")
+    grid_p.add_argument("--rows", type=_integer(1), required=True)
+    grid_p.add_argument("--columns", type=_integer(1), required=True)
+    grid_p.add_argument("--pitch", type=_positive_float, default=1.9, help="centre distance, m (default 1.9)")
+    grid_p.add_argument("--radius", type=_positive_float, default=0.7, help="obstacle radius (default 0.7)")
+    grid_p.add_argument("--length", type=_positive_float, default=24.0, help="start-goal distance (default 24)")
+    grid_p.add_argument("--half-height", type=_positive_float, default=5.5, help="robot |y| bound (default 5.5)")
+    letters_p = kinds.add_parser("letters", help="TEXT drawn with square obstacles (letters A B C I O R T)")
+    letters_p.add_argument("text")
+    letters_p.add_argument("--pitch", type=_positive_float, default=2.5, help="pixel distance, m (default 2.5)")
+    letters_p.add_argument("--radius", type=_positive_float, default=1.0, help="obstacle radius (default 1.0)")
+    letters_p.add_argument("--width", type=_positive_float, default=79.0, help="workspace width (default 79)")
+    letters_p.add_argument("--height", type=_positive_float, default=18.0, help="workspace height (default 18)")
+    for kind in (random_p, grid_p, letters_p):
+        kind.add_argument("--horizon", type=_integer(2), default=16, help="T, states (default 16)")
+        kind.add_argument("--tau", type=_positive_float, default=1.0, help="seconds per step (default 1)")
+        kind.add_argument("--s-max", type=_nonnegative_float, default=1.0, help="obstacle speed bound (default 1)")
+        kind.add_argument("--model", default="single_integrator", help="robot model (default single_integrator)")
+        kind.add_argument("--robot-radius", type=_nonnegative_float, default=0.3, help="robot radius (default 0.3)")
+        kind.add_argument("--u-max", type=_positive_float, default=2.0, help="robot control bound (default 2)")
+        kind.add_argument("--v-max", type=_positive_float, help="robot speed bound (double integrator)")
+        kind.add_argument("--name", help="scene name")
+        kind.add_argument("--output", "-o", help="write the TOML here (default: print it)")
     return parser
 
 
@@ -318,8 +379,114 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_SOLVED if report.ok else EXIT_NO_SOLUTION
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    """Run a matrix (skipping finished cells), store every run, print Table 1; 1 if a run failed."""
+    from modcore.bench.matrix import Matrix, load_matrix, parse_list, with_overrides
+    from modcore.bench.report import format_details, format_table, select_rows
+    from modcore.bench.runner import pending_cells, run_matrix
+    from modcore.bench.store import Store
+
+    if args.matrix is None and not args.scenes and not args.report_only:
+        raise ModcoreError("bench: give a matrix TOML file or --scene FILE (or --report-only)")
+    matrix = load_matrix(args.matrix) if args.matrix else None
+    overrides = {
+        "scenes": tuple(str(Path(s).resolve()) for s in args.scenes) if args.scenes else None,
+        "backends": parse_list(args.backends) if args.backends else None,
+        "encodings": parse_list(args.encodings) if args.encodings else None,
+        "slicings": parse_list(args.slicings) if args.slicings else None,
+        "slices": _bench_list(args.slices, int, "--slices"),
+        "robot_models": parse_list(args.robot_models) if args.robot_models else None,
+        "alpha_o": _bench_list(args.alpha_o, float, "--alpha-o"),
+        "time_limit": args.time_limit, "repeats": args.repeats, "mip_gap": args.mip_gap, "seed": args.seed,
+        "workers": args.workers, "kill_after": args.kill_after,
+    }
+    if matrix is None and overrides["scenes"]:
+        matrix = Matrix(scenes=overrides.pop("scenes"))
+    if args.figures and not Path(args.figures).resolve().parent.is_dir():
+        raise ModcoreError(f"--figures {args.figures}: folder {Path(args.figures).parent} does not exist")
+    with Store(args.store) as store:
+        keys = None
+        failed = 0
+        if matrix is not None:
+            matrix = with_overrides(matrix, **overrides)
+            cells = matrix.cells()
+            keys = {c.key for c in cells}
+            if not args.report_only:
+                todo, done = pending_cells(cells, store, args.rerun)
+                if not args.quiet:
+                    print(f"bench: {len(cells)} runs in the matrix, {len(done)} already finished in {args.store}, "
+                          f"{len(todo)} to run" + (f" on dask {args.dask}" if args.dask else
+                                                    f" on {matrix.workers} local process(es)"),
+                          file=sys.stderr, flush=True)
+                outcome = run_matrix(cells, store, workers=matrix.workers, dask_address=args.dask,
+                                     progress=None if args.quiet else sys.stderr, rerun=args.rerun,
+                                     sweep=matrix.name)
+                failed = outcome.failed
+        all_rows = store.rows()
+        rows = select_rows(all_rows, keys)
+        print(format_table(rows, all_rows, markdown=args.markdown))
+        if args.details:
+            print()
+            print(format_details(rows, all_rows, markdown=args.markdown))
+        print(f"\n{len(rows)} run(s) reported from {args.store}")
+        if args.csv:
+            count = store.export_csv(args.csv, rows)
+            print(f"{count} run(s) exported to {args.csv}")
+        if args.figures:
+            from modcore.bench.figures import write_figures
+
+            for path in write_figures(rows, args.figures, all_rows):
+                print(f"figure written to {path}")
+    return EXIT_NO_SOLUTION if failed else EXIT_SOLVED
+
+
+def _bench_list(text: str | None, kind: type, flag: str):  # type: ignore[no-untyped-def]
+    from modcore.bench.matrix import parse_list
+
+    if text is None:
+        return None
+    try:
+        return parse_list(text, kind)
+    except ValueError:
+        raise ModcoreError(f"bench: {flag} {text!r}: expected comma-separated {kind.__name__} values") from None
+
+
+def _cmd_scene(args: argparse.Namespace) -> int:
+    """Generate a scene (random, grid, letters) and write or print its TOML."""
+    from modcore.scenegen import RobotSetup, grid_scene, letters_scene, random_scene, scene_to_toml
+
+    robot = RobotSetup(model=args.model, radius=args.robot_radius, u_max=args.u_max, v_max=args.v_max)
+    common = {"horizon": args.horizon, "tau": args.tau, "s_max": args.s_max, "robot": robot, "name": args.name}
+    try:
+        if args.kind == "random":
+            low, high = args.radius
+            scene = random_scene(args.obstacles, args.seed, width=args.width, height=args.height,
+                                 radius=(min(low, high), max(low, high)), **common)
+            how = (f"modcore scene random --obstacles {args.obstacles} --seed {args.seed} --width {args.width:g} "
+                   f"--height {args.height:g} --radius {low:g} {high:g}")
+        elif args.kind == "grid":
+            scene = grid_scene(args.rows, args.columns, args.pitch, args.radius, length=args.length,
+                               half_height=args.half_height, **common)
+            how = f"modcore scene grid --rows {args.rows} --columns {args.columns} --pitch {args.pitch:g} --radius {args.radius:g}"
+        else:
+            scene = letters_scene(args.text, args.pitch, args.radius, args.width, args.height, **common)
+            how = f"modcore scene letters {args.text} --pitch {args.pitch:g} --radius {args.radius:g}"
+    except ValueError as exc:
+        raise ModcoreError(f"scene {args.kind}: {exc}") from None
+    how += f" --horizon {args.horizon} --tau {args.tau:g} --s-max {args.s_max:g} --u-max {args.u_max:g}"
+    text = scene_to_toml(scene, f"Generated by: {how}\n{len(scene.obstacles)} obstacles.")
+    if args.output:
+        if not Path(args.output).resolve().parent.is_dir():
+            raise ModcoreError(f"cannot write {args.output}: folder {Path(args.output).parent} does not exist")
+        Path(args.output).write_text(text, encoding="utf-8")
+        print(f"scene {scene.name!r} ({len(scene.obstacles)} obstacles) written to {args.output}")
+    else:
+        print(text, end="")
+    return EXIT_SOLVED
+
+
 _COMMANDS = {"solve": _cmd_solve, "verify": _cmd_verify, "plot": _cmd_plot, "plugins": _cmd_plugins,
-             "check": _cmd_check}
+             "check": _cmd_check, "bench": _cmd_bench, "scene": _cmd_scene}
 
 
 if __name__ == "__main__":

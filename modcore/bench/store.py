@@ -1,0 +1,187 @@
+"""The bench's SQLite store: one row per run, appended, never overwritten.
+
+Every run (finished, failed, killed or crashed) is one row of table ``runs``
+with its configuration (the cell, as columns and as JSON), the outcome
+(``status``: a solver status, or ``killed`` / ``crashed`` / ``error``),
+objective, ``J_r``, ``J_o``, gap, bound, ``epsilon`` against the group's
+``J*`` at the time it was stored (:func:`reference_from_rows`), wall and CPU time, the
+model size, the machine, the scene as run (TOML) and the result (zlib'd
+JSON, for figures).  A re-run of a matrix skips cells that have a finished
+row (:data:`FINISHED`); reports recompute ``epsilon`` from the whole store.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import sqlite3
+import tomllib
+import zlib
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from modcore.bench.matrix import Cell
+
+FINISHED = ("optimal", "feasible", "infeasible", "no_solution")
+"""Outcomes of a run that is done: the solver ran to its end or to its limit."""
+
+FAILED = ("error", "killed", "crashed")
+"""Outcomes of a run that did not complete; a re-run tries such a cell again."""
+
+_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("sweep", "TEXT"), ("cell_key", "TEXT"), ("started_at", "TEXT"), ("finished_at", "TEXT"),
+    ("scene", "TEXT"), ("scene_file", "TEXT"), ("scene_hash", "TEXT"), ("domain", "TEXT"),
+    ("backend", "TEXT"), ("encoding", "TEXT"), ("slicing", "TEXT"), ("m", "INTEGER"),
+    ("robot_model", "TEXT"), ("alpha_o", "REAL"), ("time_limit", "REAL"), ("repeat", "INTEGER"),
+    ("config", "TEXT"), ("status", "TEXT"), ("objective", "REAL"), ("J_r", "REAL"), ("J_o", "REAL"),
+    ("mip_gap", "REAL"), ("best_bound", "REAL"), ("epsilon", "REAL"), ("J_star", "REAL"),
+    ("J_star_status", "TEXT"), ("solve_seconds", "REAL"), ("wall_seconds", "REAL"), ("cpu_seconds", "REAL"),
+    ("variables", "INTEGER"), ("binaries", "INTEGER"), ("rows", "INTEGER"), ("moved", "INTEGER"),
+    ("displacement", "REAL"), ("nodes", "INTEGER"), ("message", "TEXT"), ("machine", "TEXT"),
+    ("scene_toml", "TEXT"), ("result", "BLOB"),
+)
+COLUMNS = tuple(name for name, _ in _COLUMNS)
+CSV_COLUMNS = tuple(c for c in COLUMNS if c not in ("result", "scene_toml"))
+"""Columns written by :meth:`Store.export_csv` (the trajectory blob and scene text are left out)."""
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+class Store:
+    """An SQLite file of bench runs (created with its table when missing)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if self.path.parent and not self.path.parent.exists():
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.db = sqlite3.connect(str(self.path), timeout=30.0)
+        self.db.row_factory = sqlite3.Row
+        columns = ", ".join(f'"{n}" {t}' for n, t in _COLUMNS)
+        with self.db:
+            self.db.execute(f"CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY AUTOINCREMENT, {columns})")
+            self.db.execute("CREATE INDEX IF NOT EXISTS runs_cell ON runs (cell_key)")
+            present = {row[1] for row in self.db.execute("PRAGMA table_info(runs)")}
+            for name, kind in _COLUMNS:  # a store from an older modcore gains the new columns
+                if name not in present:
+                    self.db.execute(f'ALTER TABLE runs ADD COLUMN "{name}" {kind}')
+
+    def close(self) -> None:
+        """Close the database."""
+        self.db.close()
+
+    def __enter__(self) -> "Store":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---- writing ------------------------------------------------------------------------
+    def add(self, cell: Cell, record: dict[str, Any], sweep: str = "", started_at: str | None = None) -> int:
+        """Append one run; ``epsilon`` is filled against the group's ``J*`` so far."""
+        row: dict[str, Any] = {
+            "sweep": sweep, "cell_key": cell.key, "started_at": started_at or _now(), "finished_at": _now(),
+            "scene": cell.scene_name, "scene_file": cell.scene_file, "scene_hash": cell.scene_hash,
+            "domain": cell.domain, "backend": cell.backend, "encoding": cell.encoding, "slicing": cell.slicing,
+            "m": cell.slices, "robot_model": record.get("robot_model") or cell.robot_model,
+            "alpha_o": cell.alpha_o, "time_limit": cell.time_limit, "repeat": cell.repeat,
+            "config": json.dumps(cell.to_dict(), sort_keys=True),
+        }
+        for key in ("status", "objective", "J_r", "J_o", "mip_gap", "best_bound", "solve_seconds", "wall_seconds",
+                    "cpu_seconds", "variables", "binaries", "rows", "moved", "displacement", "nodes", "message",
+                    "scene_toml"):
+            row[key] = record.get(key)
+        row["machine"] = json.dumps(record.get("machine") or {}, sort_keys=True)
+        blob = record.get("result")
+        row["result"] = bytes.fromhex(blob) if isinstance(blob, str) else blob
+        if cell.slices > 1 and row["objective"] is not None:
+            star = self.reference(cell)
+            if star is not None:
+                row["J_star"], row["J_star_status"] = star["J_star"], star["status"]
+                row["epsilon"] = (row["objective"] - star["J_star"]) / star["J_star"]
+        names = ", ".join(f'"{k}"' for k in row)
+        marks = ", ".join("?" for _ in row)
+        with self.db:
+            cursor = self.db.execute(f"INSERT INTO runs ({names}) VALUES ({marks})", list(row.values()))
+        return int(cursor.lastrowid)
+
+    # ---- reading ------------------------------------------------------------------------
+    def rows(self, where: str = "", params: Sequence[Any] = ()) -> list[dict[str, Any]]:
+        """Runs as dicts in insertion order (``where`` an SQL condition on the columns)."""
+        sql = "SELECT * FROM runs" + (f" WHERE {where}" if where else "") + " ORDER BY id"
+        rows = [dict(r) for r in self.db.execute(sql, tuple(params))]
+        for row in rows:  # a run on the scene's own model: name it from the scene as run
+            if row.get("robot_model") is None and row.get("scene_toml"):
+                row["robot_model"] = _scene_model(row["scene_toml"])
+        return rows
+
+    def finished_keys(self) -> set[str]:
+        """Cell keys that have a finished run."""
+        marks = ", ".join("?" for _ in FINISHED)
+        return {r[0] for r in self.db.execute(f"SELECT DISTINCT cell_key FROM runs WHERE status IN ({marks})", FINISHED)}
+
+    def reference(self, cell: Cell) -> dict[str, Any] | None:
+        """``J*`` of the cell's group so far (see :func:`reference_from_rows`)."""
+        marks = ", ".join("?" for _ in FINISHED)
+        candidates = [r for r in self.rows(f"scene_hash = ? AND backend = ? AND encoding = ? AND status IN ({marks})",
+                                           (cell.scene_hash, cell.backend, cell.encoding, *FINISHED))
+                      if _same_group(r, cell)]
+        return reference_from_rows(candidates)
+
+    def export_csv(self, path: str | Path, rows: Iterable[dict[str, Any]] | None = None) -> int:
+        """Write runs (all by default) to a CSV file; returns the number of rows."""
+        rows = list(self.rows() if rows is None else rows)
+        with open(path, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.DictWriter(handle, fieldnames=("id",) + CSV_COLUMNS, extrasaction="ignore")
+            writer.writeheader()
+            for r in rows:
+                writer.writerow(r)
+        return len(rows)
+
+
+def _scene_model(text: str) -> str | None:
+    try:
+        model = tomllib.loads(text)["robot"]["model"]
+    except (KeyError, TypeError, tomllib.TOMLDecodeError):
+        return None
+    return model if isinstance(model, str) else None
+
+
+def _same_group(row: dict[str, Any], cell: Cell) -> bool:
+    config = json.loads(row["config"] or "{}")
+    return (config.get("robot_model") == cell.robot_model and config.get("alpha_o") == cell.alpha_o
+            and config.get("robot_overrides", {}) == dict(cell.robot_overrides))
+
+
+def reference_from_rows(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """``J*`` of one group (same scene, backend, encoding, robot model, weights) from its finished runs.
+
+    With an ``m = 1`` run proven optimal, ``J*`` is its objective (``optimal``).
+    Otherwise ``J*`` is the best objective of any run of the group, sliced ones
+    included (every joined trajectory is a verified solution of the whole
+    problem), marked ``best known``: it is an upper bound on the optimum, so
+    epsilon against it is a lower bound on the true epsilon.  ``bound`` is the
+    best dual bound of the group's exact (``m = 1``) runs, a lower bound on the
+    optimum (a window's bound is not); epsilon against it is an upper bound.
+    """
+    with_objective = [r for r in rows if r.get("objective") is not None]
+    exact = [r for r in rows if r.get("m") == 1]
+    optimal = [r for r in exact if r["status"] == "optimal" and r.get("objective") is not None]
+    bounds = [r["best_bound"] for r in exact if r.get("best_bound") is not None]
+    if optimal:
+        best = min(optimal, key=lambda r: r["objective"])
+        return {"J_star": best["objective"], "status": "optimal", "bound": best["objective"]}
+    if not with_objective:
+        return None
+    best = min(with_objective, key=lambda r: r["objective"])
+    return {"J_star": best["objective"], "status": "best known", "bound": max(bounds) if bounds else None}
+
+
+def decode_result(row: dict[str, Any]) -> dict[str, Any] | None:
+    """The stored result object of a run (None if it has none)."""
+    blob = row.get("result")
+    if not blob:
+        return None
+    return json.loads(zlib.decompress(blob).decode())

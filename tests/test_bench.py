@@ -1,0 +1,244 @@
+"""``modcore bench``: the matrix, the child-process runner, the SQLite store, Table 1 and the figures."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import sqlite3
+import stat
+from pathlib import Path
+
+import pytest
+
+from modcore.bench import runner
+from modcore.bench.matrix import Cell, Matrix, apply_axes, load_matrix, matrix_from_dict, parse_list
+from modcore.bench.report import format_table, with_epsilon
+from modcore.bench.runner import run_isolated, run_matrix
+from modcore.bench.store import Store
+from modcore.cli import main
+from modcore.errors import ConfigError
+from modcore.scene_io import load_scene
+
+TINY_SCENE = """\
+name = "tiny"
+horizon = 6
+tau = 0.5
+
+[robot]
+model = "single_integrator"
+radius = 0.2
+start = [0.0, 0.0]
+goal = [2.5, 0.0]
+u_max = 1.0
+
+[robot.bounds]
+x = [-0.5, 3.0]
+y = [-0.3, 0.3]
+
+[[obstacles]]
+name = "A"
+position = [1.0, 0.0]
+radius = 0.2
+s_max = 1.0
+
+[[obstacles]]
+name = "B"
+position = [2.0, 0.1]
+radius = 0.2
+s_max = 1.0
+"""
+"""Two obstacles in a corridor too narrow to pass them: both must move; SCIP proves it in well under a second."""
+
+TIME_LIMIT = 5.0
+
+
+@pytest.fixture
+def tiny_file(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY_SCENE)
+    return path
+
+
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
+
+
+def fake_child(tmp_path: Path, body: str) -> tuple[str, ...]:
+    """A stand-in for the child process: a shell script doing ``body``."""
+    script = tmp_path / "child.sh"
+    script.write_text("#!/bin/sh\n" + body + "\n")
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    return (str(script),)
+
+
+# ---- matrix ------------------------------------------------------------------------------
+
+
+def test_matrix_file_expands_to_cells_m1_first(tmp_path: Path, tiny_file: Path) -> None:
+    (tmp_path / "m.toml").write_text(
+        'scenes = ["tiny.toml"]\nslices = [3, 1, 2]\nrobot_models = ["single_integrator", "double_integrator"]\n'
+        'time_limit = 7\nrepeats = 2\n[robot_overrides.double_integrator]\nv_max = 1.5\n')
+    matrix = load_matrix(tmp_path / "m.toml")
+    cells = matrix.cells()
+    assert len(cells) == 3 * 2 * 2
+    assert [c.slices for c in cells[:6]] == [1, 1, 2, 2, 3, 3]
+    assert cells[0].scene_file == str(tiny_file.resolve()) and cells[0].time_limit == 7
+    assert len({c.key for c in cells}) == len(cells)
+    assert [c.key for c in matrix.cells()] == [c.key for c in cells]  # stable
+    di = next(c for c in cells if c.robot_model == "double_integrator")
+    assert di.robot_overrides == {"v_max": 1.5}
+    assert Cell.from_dict(di.to_dict()) == di
+
+
+def test_matrix_refuses_unknown_keys_and_bad_values(tmp_path: Path, tiny_file: Path) -> None:
+    with pytest.raises(ConfigError, match="sliices: unknown key"):
+        matrix_from_dict({"scenes": [str(tiny_file)], "sliices": [1]})
+    with pytest.raises(ConfigError, match="each m must be an integer >= 1"):
+        Matrix(scenes=(str(tiny_file),), slices=(0,))
+    with pytest.raises(ConfigError, match="no scenes"):
+        Matrix(scenes=())
+    with pytest.raises(ConfigError, match="robot_overrides.double_integrator: unknown key"):
+        Matrix(scenes=(str(tiny_file),), robot_overrides={"double_integrator": {"speed": 1}})
+
+
+def test_cell_key_changes_with_the_scene_content(tmp_path: Path, tiny_file: Path) -> None:
+    before = Matrix(scenes=(str(tiny_file),)).cells()[0].key
+    tiny_file.write_text(TINY_SCENE.replace("horizon = 6", "horizon = 7"))
+    assert Matrix(scenes=(str(tiny_file),)).cells()[0].key != before
+
+
+def test_parse_list_takes_ranges() -> None:
+    assert parse_list("1-3,5", int) == (1, 2, 3, 5)
+    assert parse_list("10,1000", float) == (10.0, 1000.0)
+
+
+def test_apply_axes_swaps_the_robot_model_and_alpha_o(tiny_file: Path) -> None:
+    scene = load_scene(tiny_file)
+    di = apply_axes(scene, "double_integrator", 1000.0)
+    assert di.robot.model == "double_integrator" and di.robot.v_max == scene.robot.u_max
+    assert di.weights.alpha_o == 1000.0 and di.weights.alpha_r == scene.weights.alpha_r
+    assert apply_axes(scene, "double_integrator", None, {"u_max": 0.5, "v_max": 2.0}).robot.v_max == 2.0
+    assert apply_axes(scene, None, None) is scene
+
+
+# ---- store and report (no solver) --------------------------------------------------------
+
+
+def _cell(tiny_file: Path, m: int, model: str = "single_integrator") -> Cell:
+    matrix = Matrix(scenes=(str(tiny_file),), slices=(m,), robot_models=(model,), time_limit=10.0)
+    return matrix.cells()[0]
+
+
+def test_store_appends_computes_epsilon_and_exports_csv(tmp_path: Path, tiny_file: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    exact = {"status": "feasible", "objective": 10.0, "J_r": 18.0, "J_o": 0.01, "mip_gap": 0.3, "best_bound": 7.0,
+             "cpu_seconds": 9.5, "wall_seconds": 10.0}
+    store.add(_cell(tiny_file, 1), exact)
+    store.add(_cell(tiny_file, 2), {"status": "feasible", "objective": 12.0, "J_r": 22.0, "J_o": 0.02,
+                                    "cpu_seconds": 1.0})
+    store.add(_cell(tiny_file, 2), {"status": "killed", "message": "killed after 45 s"})
+    rows = store.rows()
+    assert [r["status"] for r in rows] == ["feasible", "feasible", "killed"]
+    assert rows[1]["epsilon"] == pytest.approx(0.2) and rows[1]["J_star_status"] == "best known"
+    assert store.finished_keys() == {_cell(tiny_file, 1).key, _cell(tiny_file, 2).key}
+    recomputed = with_epsilon(rows)
+    assert recomputed[1]["epsilon_max"] == pytest.approx((12.0 - 7.0) / 7.0)
+    assert store.export_csv(tmp_path / "runs.csv") == 3
+    header = (tmp_path / "runs.csv").read_text().splitlines()[0].split(",")
+    for column in ("status", "objective", "J_r", "J_o", "mip_gap", "epsilon", "wall_seconds", "cpu_seconds",
+                   "binaries", "rows", "machine", "config"):
+        assert column in header
+    store.close()
+    again = Store(tmp_path / "s.sqlite")  # re-opened: rows kept, new ones appended
+    again.add(_cell(tiny_file, 1), exact)
+    assert len(again.rows()) == 4
+
+
+def test_table1_layout(tmp_path: Path, tiny_file: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    for model in ("single_integrator", "double_integrator"):
+        store.add(_cell(tiny_file, 1, model), {"status": "optimal", "objective": 10.0, "J_r": 18.0, "J_o": 0.01,
+                                               "mip_gap": 0.0, "cpu_seconds": 3.0})
+        store.add(_cell(tiny_file, 2, model), {"status": "feasible", "objective": 15.0, "J_r": 20.0, "J_o": 0.1,
+                                               "cpu_seconds": 1.0})
+    text = format_table(store.rows())
+    for fragment in ("CPU [s]", "Gap/eps", "J_r [m^2]", "J_o [m^2]", "robot_model1", "robot_model2"):
+        assert fragment in text
+    line_m1 = next(line for line in text.splitlines() if line.startswith("tiny"))
+    assert line_m1.split()[:6] == ["tiny", "1", "3.00", "0.00", "18.00", "0.01"]
+    line_m2 = next(line for line in text.splitlines() if line.split()[:1] == ["2"])
+    assert line_m2.split()[1:5] == ["1.00", "0.50", "20.00", "0.10"]  # epsilon = (15 - 10) / 10
+    markdown = format_table(store.rows(), markdown=True)
+    assert markdown.splitlines()[0].startswith("| domain | m |")
+
+
+# ---- the child process -------------------------------------------------------------------
+
+
+def test_a_crashing_child_is_recorded_as_crashed(tmp_path: Path, tiny_file: Path) -> None:
+    command = fake_child(tmp_path, 'echo "native trouble" >&2; kill -SEGV $$')
+    record = run_isolated(_cell(tiny_file, 1).to_dict(), command=command)
+    assert record["status"] == "crashed"
+    assert "signal 11" in record["message"] and "native trouble" in record["message"]
+
+
+def test_a_hung_child_is_killed(tmp_path: Path, tiny_file: Path) -> None:
+    cell = Cell.from_dict({**_cell(tiny_file, 1).to_dict(), "kill_after": 1.0})
+    record = run_isolated(cell.to_dict(), command=fake_child(tmp_path, "sleep 30 & wait"))
+    assert record["status"] == "killed" and record["wall_seconds"] < 4
+
+
+def test_the_sweep_goes_on_after_crashes_and_retries_them(tmp_path: Path, tiny_file: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(runner, "CHILD_COMMAND", fake_child(tmp_path, "kill -KILL $$"))
+    cells = Matrix(scenes=(str(tiny_file),), slices=(1, 2), time_limit=TIME_LIMIT).cells()
+    store = Store(tmp_path / "s.sqlite")
+    outcome = run_matrix(cells, store)
+    assert [r["status"] for r in store.rows()] == ["crashed", "crashed"]
+    assert outcome.failed == 2 and len(outcome.ran) == 2
+    assert len(run_matrix(cells, store).ran) == 2  # not finished: tried again, appended
+    assert len(store.rows()) == 4
+
+
+@pytest.mark.solver
+def test_bench_cli_runs_a_small_matrix(tmp_path: Path, tiny_file: Path) -> None:
+    db, csv_file, figures = tmp_path / "bench.sqlite", tmp_path / "runs.csv", tmp_path / "figs"
+    argv = ["bench", "--scene", str(tiny_file), "--slices", "1,2", "--robot-models",
+            "single_integrator,double_integrator", "--time-limit", str(TIME_LIMIT), "--store", str(db)]
+    code, out, err = run_cli(argv + ["--csv", str(csv_file), "--figures", str(figures)])
+    assert code == 0, err
+    assert "[4/4] done" in err and "start tiny" in err
+    for fragment in ("CPU [s]", "Gap/eps", "J_r", "J_o", "robot_model1", "robot_model2"):
+        assert fragment in out
+    rows = sqlite3.connect(db).execute("SELECT status, m, robot_model, binaries, rows, cpu_seconds, "
+                                       "wall_seconds, machine, epsilon FROM runs").fetchall()
+    assert len(rows) == 4
+    statuses = {(r[1], r[2]): r[0] for r in rows}
+    assert statuses[(1, "single_integrator")] == "optimal"
+    for status, m, model, binaries, n_rows, cpu, wall, machine, epsilon in rows:
+        assert binaries > 0 and n_rows > 0 and cpu > 0 and wall > 0
+        assert "cpu" in json.loads(machine)
+        if m == 2 and status == "feasible" and statuses[(1, model)] == "optimal":
+            assert epsilon is not None and epsilon >= -1e-6  # J^s >= J* against a proven optimum
+    assert len(csv_file.read_text().splitlines()) == 5
+    assert {p.name for p in figures.iterdir()} == {"grid_single_integrator.png", "grid_double_integrator.png",
+                                                   "tradeoff.png"}
+    code, out, err = run_cli(argv)  # re-run: every cell is finished, nothing runs, nothing is overwritten
+    assert code == 0 and "0 to run" in err and "skipping 4 finished" in err
+    assert sqlite3.connect(db).execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
+
+
+def test_bench_cli_refuses_bad_input_in_one_line(tmp_path: Path) -> None:
+    code, out, err = run_cli(["bench", "--scene", str(tmp_path / "missing.toml")])
+    assert code == 2 and err.startswith("modcore: error: bench: cannot read scene")
+    code, out, err = run_cli(["bench"])
+    assert code == 2 and "give a matrix TOML file" in err
+    code, out, err = run_cli(["bench", "--scene", str(tmp_path / "x.toml"), "--slices", "a,b"])
+    assert code == 2 and "--slices" in err
