@@ -60,6 +60,26 @@ class SideReach:
         return can | hopeless
 
     @property
+    def written(self) -> np.ndarray:
+        """``(n, S, 4)``: the sides an encoding must write (possible sides of pairs that need encoding)."""
+        return self.possible & self.pair_needs_encoding[..., None]
+
+    @property
+    def written_count(self) -> np.ndarray:
+        """``(n, S)``: how many sides each pair has to choose from (0 for a pair never close)."""
+        return self.written.sum(axis=2)
+
+    def pair_counts(self) -> dict[str, int]:
+        """Figures every encoding built on these boxes reports: pairs, encoded, never close, sides dropped."""
+        needs = self.pair_needs_encoding
+        return {
+            "pairs": int(needs.size),
+            "pairs_encoded": int(needs.sum()),
+            "pairs_never_close": int(needs.size - needs.sum()),
+            "sides_dropped": int((needs[..., None] & ~self.possible).sum()),
+        }
+
+    @property
     def big_m(self) -> np.ndarray:
         """The smallest valid M of every side row, ``R - s_min`` (>= 0)."""
         return np.maximum(self.separation - self.s_min, 0.0)
@@ -87,8 +107,8 @@ def add_side_rows(
 ) -> EncodingReport:
     """Binaries and rows of the tight big-M form for the pairs and sides ``reach`` allows."""
     needs = reach.pair_needs_encoding
-    keep = reach.possible & needs[..., None]  # (n, S, 4) sides to write
-    count = keep.sum(axis=2)  # sides per pair
+    keep = reach.written  # (n, S, 4) sides to write
+    count = reach.written_count  # sides per pair
     with_binary = keep & (count[..., None] > 1)
     rows_before = model.n_rows
     i_idx, s_idx, j_idx = np.nonzero(with_binary)
@@ -118,15 +138,11 @@ def add_side_rows(
             [((sides[:, j] >= 0).astype(float), np.maximum(sides[:, j], 0)) for j in range(4)],
             upper=count[pairs_i, pairs_s] - 1.0,
         )
-    total_pairs = int(needs.size)
     return EncodingReport(
         int(xi.size),
         model.n_rows - rows_before,
         {
-            "pairs": total_pairs,
-            "pairs_encoded": int(needs.sum()),
-            "pairs_never_close": total_pairs - int(needs.sum()),
-            "sides_dropped": int((needs[..., None] & ~reach.possible).sum()),
+            **reach.pair_counts(),
             "M_max": float(reach.big_m[keep].max()) if keep.any() else 0.0,
             "M_mean": float(reach.big_m[with_binary].mean()) if with_binary.any() else 0.0,
         },

@@ -48,8 +48,8 @@ class IndicatorEncoding(CollisionEncoding):
             return EncodingReport(0, 0, {"pairs": 0})
         reach = side_reach(model, context)
         needs = reach.pair_needs_encoding  # (n, S)
-        keep = reach.possible & needs[..., None]  # (n, S, 4)
-        count = keep.sum(axis=2)
+        keep = reach.written  # (n, S, 4)
+        count = reach.written_count
         switched = keep & (count[..., None] > 1)  # sides with their own binary
         plain = keep & (count[..., None] == 1)  # the only possible side of a pair: a plain row
         rows_before = model.n_rows
@@ -84,15 +84,11 @@ class IndicatorEncoding(CollisionEncoding):
             [((sides[:, j] >= 0).astype(float), np.maximum(sides[:, j], 0)) for j in range(4)],
             lower=1.0,
         )
-        total = int(needs.size)
         return EncodingReport(
             int(z.size),
             model.n_rows - rows_before,
             {
-                "pairs": total,
-                "pairs_encoded": int(needs.sum()),
-                "pairs_never_close": total - int(needs.sum()),
-                "sides_dropped": int((needs[..., None] & ~reach.possible).sum()),
+                **reach.pair_counts(),
                 "indicator_rows": int(len(i_z)),
             },
         )

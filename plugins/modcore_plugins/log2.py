@@ -103,8 +103,8 @@ class Log2Encoding(CollisionEncoding):
             return EncodingReport(0, 0, {"pairs": 0})
         reach = side_reach(model, context)
         needs = reach.pair_needs_encoding  # (n, S)
-        keep = reach.possible & needs[..., None]  # (n, S, 4)
-        count = keep.sum(axis=2)
+        keep = reach.written  # (n, S, 4)
+        count = reach.written_count
         bits = BITS[count]  # (n, S)
         rows_before = model.n_rows
 
@@ -132,15 +132,11 @@ class Log2Encoding(CollisionEncoding):
             [(sign, robot[s_all, axis]), (-sign, obstacle[i_all, s_all, axis]), *bit_terms],
             lower=reach.separation[i_all, s_all, j_all] - shift,
         )
-        total = int(needs.size)
         return EncodingReport(
             n_bits,
             model.n_rows - rows_before,
             {
-                "pairs": total,
-                "pairs_encoded": int(needs.sum()),
-                "pairs_never_close": total - int(needs.sum()),
-                "sides_dropped": int((needs[..., None] & ~reach.possible).sum()),
+                **reach.pair_counts(),
                 "pairs_by_sides": {str(c): int((needs & (count == c)).sum()) for c in range(1, 5)},
                 "M_max": float(big_m.max()) if big_m.size else 0.0,
             },
