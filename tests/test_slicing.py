@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -162,3 +163,22 @@ def test_fig2_counterexample_exact_moves_c_sliced_moves_a_and_b(tmp_path, capsys
     # epsilon < m holds here; the paper's bound itself need not be below m (delta_max may exceed J*).
     assert extra["epsilon"] < 2
     assert "epsilon =" in printed and "bound m*delta_max/J*" in printed
+
+
+def test_warmstart_keeps_the_sliced_answer_when_the_exact_solve_does_worse() -> None:
+    """A backend may drop a MIP start it cannot complete: the strategy then returns the warm incumbent."""
+    from modcore_plugins.warmstart import _no_worse_than
+
+    scene = go_around_scene()
+    warm = modcore.solve(scene, slices=2, time_limit=60)
+    worse = modcore.Result(scene=scene.name, status=modcore.Status.FEASIBLE, backend="scip", encoding="bigm",
+                           slicing={}, tau=scene.tau, solve_seconds=1.0, objective=warm.objective * 2,
+                           best_bound=warm.objective / 2, robot=warm.robot, controls=warm.controls,
+                           obstacles=warm.obstacles)
+    kept = _no_worse_than(worse, warm)
+    assert kept.objective == warm.objective and kept.status is modcore.Status.FEASIBLE
+    assert kept.best_bound == warm.objective / 2
+    assert kept.mip_gap == pytest.approx(0.5)
+    assert "sliced answer is kept" in kept.message
+    lost = dataclasses.replace(worse, status=modcore.Status.NO_SOLUTION, robot=None, controls=None, obstacles=None)
+    assert _no_worse_than(lost, warm).objective == warm.objective

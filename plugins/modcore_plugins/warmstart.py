@@ -10,9 +10,10 @@ Needs a backend that declares warm start.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
-from modcore.backend import Status
+from modcore.backend import Status, relative_gap
 from modcore.errors import ConfigError
 from modcore.plugin import hookimpl
 from modcore.result import Result
@@ -57,14 +58,27 @@ class WarmStartedExact(SlicingStrategy):
             exact = solver.solve_window(scene, time_limit=remaining)
         else:
             exact = solver.solve_window(scene, time_limit=remaining, warm_start=warm)
-            if not exact.has_solution:
-                # The exact solve lost the incumbent it was given (it should not): report the warm one.
-                warm.status = Status.FEASIBLE
-                warm.message = f"exact solve ended {exact.status.value} ({exact.message}); sliced answer kept"
-                exact = warm
+            exact = _no_worse_than(exact, warm)
         exact.slicing = {"warm_start": record}
         exact.solve_seconds = time.perf_counter() - start
         return exact
+
+
+def _no_worse_than(exact: Result, warm: Result) -> Result:
+    """The exact solve's answer, or the warm one where the backend lost or did not keep the start.
+
+    A backend may drop a partial MIP start it cannot complete in time (SCIP
+    did on SQUARE-36); the answer is then at least the sliced one, with the
+    exact solve's bound (so its gap stays valid).
+    """
+    if exact.has_solution and exact.objective is not None and exact.objective <= warm.objective + 1e-9:
+        return exact
+    kept = dataclasses.replace(warm, status=Status.FEASIBLE, best_bound=exact.best_bound, model=exact.model)
+    kept.mip_gap = relative_gap(warm.objective, exact.best_bound)
+    outcome = "ended " + exact.status.value if not exact.has_solution else f"found J = {exact.objective:.6g} only"
+    kept.message = f"exact solve {outcome} ({exact.message}); the sliced answer is kept"
+    kept.extra = {**warm.extra, "exact_status": exact.status.value, "exact_objective": exact.objective}
+    return kept
 
 
 @hookimpl
