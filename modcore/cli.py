@@ -402,8 +402,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     }
     if matrix is None and overrides["scenes"]:
         matrix = Matrix(scenes=overrides.pop("scenes"))
-    if args.figures and not Path(args.figures).resolve().parent.is_dir():
-        raise ModcoreError(f"--figures {args.figures}: folder {Path(args.figures).parent} does not exist")
+    if args.figures and Path(args.figures).exists() and not Path(args.figures).is_dir():
+        raise ModcoreError(f"--figures {args.figures}: exists and is not a folder")
     with Store(args.store) as store:
         keys = None
         failed = 0
