@@ -77,6 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also solve unsliced in the same run and report epsilon, deltas and the bound")
     solve.add_argument("--reference-objective", type=_positive_float,
                        help="the known optimum J*, to report epsilon against")
+    solve.add_argument("--objective-cap", type=_positive_float,
+                       help="cost of a known solution: the model is cut to what can do as well (same optimum)")
     solve.add_argument("--polish", action="store_true", default=None,
                        help="re-solve the QP with the backend's binaries fixed (qpsolvers)")
     solve.add_argument("--config", help="config TOML naming backend, encoding, slicing and options")
@@ -215,6 +217,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         compare_exact=args.compare_exact,
         reference_objective=args.reference_objective,
         polish=args.polish,
+        objective_cap=args.objective_cap,
     )
     scene = _load_scene(args.scene)
     for target in (args.json, args.plot):

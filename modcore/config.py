@@ -17,6 +17,8 @@ kind::
     reference_objective = 12.3   # or give the known optimum J* (optional)
     polish = false          # re-solve the QP with the backend's binaries fixed
     polish_backend = "qpsolvers"
+    objective_cap = 130.0   # optional: the cost of a known solution; the model is cut to
+                            # what can do at least as well (same optimum, tighter M)
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
     [polish_options]        # passed to the polish backend, e.g. solver = "highs"
@@ -58,6 +60,7 @@ class SolveConfig:
     polish: bool = False
     polish_backend: str = "qpsolvers"
     polish_options: Mapping[str, Any] = field(default_factory=dict)
+    objective_cap: float | None = None
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -93,6 +96,10 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
         _number(source, "reference_objective", config.reference_objective)
         if config.reference_objective <= 0:
             raise ConfigError(f"{source}: reference_objective: must be > 0 (the optimum J*), got {config.reference_objective!r}")
+    if config.objective_cap is not None:
+        _number(source, "objective_cap", config.objective_cap)
+        if config.objective_cap < 0:
+            raise ConfigError(f"{source}: objective_cap: must be >= 0 (a cost), got {config.objective_cap!r}")
     for key in ("verbose", "polish", "compare_exact"):
         if not isinstance(getattr(config, key), bool):
             raise ConfigError(f"{source}: {key}: must be true or false, got {getattr(config, key)!r}")

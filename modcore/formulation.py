@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from modcore.cost_bounds import cap_bounds, free_path_cost, shrink_obstacle_boxes, shrink_robot_boxes, shrink_speeds
 from modcore.dynamics import LinearDynamics, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
-from modcore.errors import SceneError
+from modcore.errors import ConfigError, SceneError
 from modcore.model import MIQPModel
 from modcore.scene import SCENE_TOLERANCE, Scene
 
@@ -47,6 +48,7 @@ class BuiltModel:
     robot_dynamics: RobotDynamics
     obstacle_dynamics: ObstacleDynamics
     encoding_report: EncodingReport
+    objective_cap: float | None = None  # the (widened) cap the boxes were cut to, if any
 
     def trajectory(self, x: np.ndarray) -> Trajectory:
         """Read the trajectory arrays out of a solution vector."""
@@ -145,11 +147,25 @@ def build_model(
     robot_dynamics: RobotDynamics,
     obstacle_dynamics: ObstacleDynamics,
     encoding: CollisionEncoding,
+    objective_cap: float | None = None,
 ) -> BuiltModel:
-    """The whole MOD problem of ``scene`` with ``encoding``'s collision constraints."""
+    """The whole MOD problem of ``scene`` with ``encoding``'s collision constraints.
+
+    With ``objective_cap`` (the cost of a known solution) every box is cut to
+    what a solution with ``J <= objective_cap`` can reach
+    (:mod:`modcore.cost_bounds`): the optimum stays, the encoding's M shrink.
+    """
     T, tau, w = scene.horizon, scene.tau, scene.weights
     n = len(scene.obstacles)
     model = MIQPModel(name=scene.name)
+    cap = None
+    if objective_cap is not None:
+        cap = cap_bounds(scene, objective_cap)
+        if not cap.feasible:
+            raise ConfigError(
+                f"objective cap {objective_cap:g} is below the free path's cost {free_path_cost(scene):g}: "
+                "no solution can cost that little"
+            )
 
     # Robot: states bounded by the scene and by reachability, start fixed, controls boxed.
     x1 = robot_dynamics.initial_state(scene.robot)
@@ -157,6 +173,8 @@ def build_model(
     _check_start_in_bounds(scene, robot_dynamics, x1, x_bounds)
     u_bounds = robot_dynamics.control_bounds(scene.robot)
     r_lo, r_hi = reachable_boxes(robot_dynamics, tau, x1, x_bounds, u_bounds, T)
+    if cap is not None:
+        r_lo, r_hi = shrink_robot_boxes(r_lo, r_hi, cap, robot_dynamics.position_indices)
     robot_state = model.add_variables(ROBOT_STATE, (T, robot_dynamics.state_dim), r_lo, r_hi)
     robot_control = model.add_variables(ROBOT_CONTROL, (T - 1, robot_dynamics.control_dim), *u_bounds)
     _add_dynamics_rows(model, "robot_dynamics", robot_dynamics, tau, robot_state, robot_control)
@@ -171,7 +189,11 @@ def build_model(
         s_lo[i], s_hi[i] = obstacle_dynamics.control_bounds(obstacle)
         x_lo[i], x_hi[i] = obstacle_dynamics.state_bounds(obstacle)
         o_start[i] = obstacle_dynamics.initial_state(obstacle)
+    if cap is not None and n:
+        s_lo, s_hi = shrink_speeds(s_lo, s_hi, cap)
     o_lo, o_hi = reachable_boxes(obstacle_dynamics, tau, o_start, (x_lo, x_hi), (s_lo, s_hi), T)
+    if cap is not None and n:
+        o_lo, o_hi = shrink_obstacle_boxes(o_lo, o_hi, o_start, cap)
     obstacle_state = model.add_variables(OBSTACLE_STATE, (n, T, obstacle_dynamics.state_dim), o_lo, o_hi)
     obstacle_velocity = model.add_variables(
         OBSTACLE_VELOCITY, (n, T - 1, obstacle_dynamics.control_dim), s_lo[:, None, :], s_hi[:, None, :]
@@ -181,7 +203,8 @@ def build_model(
 
     # Objective (eqs. obj_x, obj_u_o), separable.
     pose = list(robot_dynamics.pose_indices)
-    robot_step = model.add_variables(ROBOT_STEP, (T - 1, len(pose)))
+    step_bound = np.inf if cap is None else cap.robot_step
+    robot_step = model.add_variables(ROBOT_STEP, (T - 1, len(pose)), -step_bound, step_bound)
     for j, c in enumerate(pose):
         model.add_rows(
             "robot_step", [(1.0, robot_step[:, j]), (-1.0, robot_state[1:, c]), (1.0, robot_state[:-1, c])], 0.0, 0.0
@@ -207,4 +230,4 @@ def build_model(
         steps=np.arange(T),
     )
     report = encoding.encode(model, context)
-    return BuiltModel(model, scene, robot_dynamics, obstacle_dynamics, report)
+    return BuiltModel(model, scene, robot_dynamics, obstacle_dynamics, report, None if cap is None else cap.cap)

@@ -21,13 +21,14 @@ from modcore.config import SolveConfig
 from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionEncoding
 from modcore.errors import ModcoreError, PluginError, SceneError
-from modcore.formulation import OBSTACLE_STATE, OBSTACLE_VELOCITY, ROBOT_CONTROL, ROBOT_STATE, ROBOT_STEP, BuiltModel, build_model
+from modcore.formulation import BuiltModel, build_model
 from modcore.plugin import PluginRegistry, default_registry
 from modcore.polish import keep_better, polish
 from modcore.result import Result
 from modcore.scene import Scene
 from modcore.slicing import SlicingStrategy, epsilon_report
 from modcore.verify import verify
+from modcore.warm_start import complete_warm_start, warm_start_vector
 
 
 class Planner:
@@ -117,11 +118,24 @@ class Planner:
         report = epsilon_report(scene, result, lengths, dynamics, exact, self.config.reference_objective)
         result.extra.update(report)
 
-    def solve_window(self, scene: Scene, time_limit: float | None = None, warm_start: Result | None = None) -> Result:
-        """Solve ``scene`` exactly (no slicing) with the configured backend and encoding."""
+    def solve_window(
+        self,
+        scene: Scene,
+        time_limit: float | None = None,
+        warm_start: Result | None = None,
+        objective_cap: float | None = None,
+    ) -> Result:
+        """Solve ``scene`` exactly (no slicing) with the configured backend and encoding.
+
+        ``objective_cap`` (and the config's ``objective_cap``, the smaller
+        wins) cuts the model to the solutions that cost no more
+        (:mod:`modcore.cost_bounds`): same optimum, tighter encoding.
+        """
         dynamics = self.robot_dynamics(scene)
+        caps = [c for c in (objective_cap, self.config.objective_cap) if c is not None]
+        cap = min(caps) if caps else None
         build_start = time.perf_counter()
-        built = build_model(scene, dynamics, self.obstacle_dynamics, self.encoding)
+        built = build_model(scene, dynamics, self.obstacle_dynamics, self.encoding, cap)
         build_seconds = time.perf_counter() - build_start
         options = SolveOptions(
             time_limit=time_limit if time_limit is not None else self.config.time_limit,
@@ -129,8 +143,11 @@ class Planner:
             threads=self.config.threads,
             seed=self.config.seed,
             verbose=self.config.verbose,
-            warm_start=None if warm_start is None else warm_start_vector(built, warm_start),
         )
+        start_record = None
+        if warm_start is not None:
+            x0, start_record = self._warm_start(built, warm_start, options)
+            options = dataclasses.replace(options, warm_start=x0)
         check_capabilities(self.backend, built.model, options, self.encoding.requires)
         backend_result = self._call_backend(built, options)
         polish_record = None
@@ -151,6 +168,7 @@ class Planner:
             model={
                 **built.model.summary(),
                 "build_seconds": round(build_seconds, 6),
+                **({} if built.objective_cap is None else {"objective_cap": built.objective_cap}),
                 "encoding": built.encoding_report.details,
             },
         )
@@ -160,6 +178,8 @@ class Planner:
             result.extra["nodes"] = backend_result.nodes
         if polish_record is not None:
             result.extra["polish"] = polish_record
+        if start_record is not None:
+            result.extra["warm_start"] = start_record
         if result.status.has_solution:
             if backend_result.x is None or np.shape(backend_result.x) != (built.model.n_variables,):
                 result.status = Status.ERROR
@@ -174,6 +194,15 @@ class Planner:
                     result.extra["backend_objective"] = backend_result.objective
         self._verify_into(scene, result, dynamics)
         return result
+
+    def _warm_start(self, built: BuiltModel, start: Result, options: SolveOptions) -> tuple[np.ndarray, dict[str, Any]]:
+        """The start vector of ``start``'s trajectory, its encoding variables completed by the backend."""
+        begin = time.perf_counter()
+        x0 = warm_start_vector(built, start)
+        how = "not completed: the backend takes no warm start"
+        if self.backend.capabilities.warm_start:
+            x0, how = complete_warm_start(built.model, x0, self.backend, options)
+        return x0, {"objective": start.objective, "completion": how, "seconds": round(time.perf_counter() - begin, 3)}
 
     def _polish(self, built: BuiltModel, outcome: BackendResult, options: SolveOptions) -> tuple[BackendResult, dict[str, Any]]:
         """The ``polish = true`` step: re-solve with the backend's binaries fixed; keep it only if no worse."""
@@ -227,22 +256,6 @@ class Planner:
             result.status = Status.ERROR
             result.message = "solution rejected by the verifier: " + "; ".join(report.failures)
             result.drop_solution()
-
-
-def warm_start_vector(built: BuiltModel, start: Result) -> np.ndarray:
-    """A (partial) solution vector from a result's trajectory; NaN where unknown (encoding variables)."""
-    model, scene = built.model, built.scene
-    x = np.full(model.n_variables, np.nan)
-    robot = np.asarray(start.robot, float)
-    x[model.blocks[ROBOT_STATE]] = robot
-    x[model.blocks[ROBOT_CONTROL]] = np.asarray(start.controls, float)
-    pose = list(built.robot_dynamics.pose_indices)
-    x[model.blocks[ROBOT_STEP]] = np.diff(robot[:, pose], axis=0)
-    if scene.obstacles:
-        obstacles = start.obstacle_array(scene)
-        x[model.blocks[OBSTACLE_STATE]] = obstacles
-        x[model.blocks[OBSTACLE_VELOCITY]] = np.diff(obstacles, axis=1) / scene.tau
-    return x
 
 
 def solve(scene: Scene, config: SolveConfig | None = None, registry: PluginRegistry | None = None, **overrides: Any) -> Result:

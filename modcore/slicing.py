@@ -27,9 +27,18 @@ class WindowSolver(Protocol):
     """What a strategy may call: an exact solve of one (sub-)scene."""
 
     def solve_window(
-        self, scene: Scene, time_limit: float | None = None, warm_start: Result | None = None
+        self,
+        scene: Scene,
+        time_limit: float | None = None,
+        warm_start: Result | None = None,
+        objective_cap: float | None = None,
     ) -> Result:
-        """Solve ``scene`` unsliced with the configured backend and encoding; verified."""
+        """Solve ``scene`` unsliced with the configured backend and encoding; verified.
+
+        ``objective_cap``: the cost of a known solution (e.g. ``warm_start``'s);
+        the model is cut to what can do at least as well (see
+        :mod:`modcore.cost_bounds`).
+        """
 
     @property
     def time_limit(self) -> float | None:

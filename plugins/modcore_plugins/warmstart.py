@@ -2,7 +2,10 @@
 
 Uniform slicing (``m`` slices, ``--slices`` or the option ``slices``) runs
 first on a share of the time limit; its joined, verified trajectory is handed
-to the full unsliced solve as a MIP start.  The exact solve so starts with an
+to the full unsliced solve as a MIP start (its encoding variables completed
+first, see ``modcore.warm_start``), and its cost cuts the exact model to what
+can do at least as well (``modcore.cost_bounds``: smaller boxes, smaller M,
+far pairs dropped; option ``cap``).  The exact solve so starts with an
 incumbent: stopped at any time it returns a feasible answer at least as good
 as the sliced one, with its gap; given the time, it proves the optimum.
 Needs a backend that declares warm start.
@@ -28,10 +31,11 @@ class WarmStartedExact(SlicingStrategy):
     name = "warmstart"
     description = "exact solve with a MIP start from uniform slicing (anytime, proves the optimum)"
     needs_warm_start = True
-    option_defaults = {"slices": 2, "warm_share": 0.25}
+    option_defaults = {"slices": 2, "warm_share": 0.25, "cap": True}
     option_help = {
         "slices": "slices of the uniform pass when --slices is 1",
         "warm_share": "share of the time limit given to the uniform pass (0 < share < 1)",
+        "cap": "cut the exact model to what can beat the sliced answer (modcore.cost_bounds; same optimum)",
     }
 
     def __init__(self, **options: object) -> None:
@@ -57,7 +61,8 @@ class WarmStartedExact(SlicingStrategy):
         if not warm.has_solution:
             exact = solver.solve_window(scene, time_limit=remaining)
         else:
-            exact = solver.solve_window(scene, time_limit=remaining, warm_start=warm)
+            cap = warm.objective if self.options["cap"] else None
+            exact = solver.solve_window(scene, time_limit=remaining, warm_start=warm, objective_cap=cap)
             exact = _no_worse_than(exact, warm)
         exact.slicing = {"warm_start": record}
         exact.solve_seconds = time.perf_counter() - start
