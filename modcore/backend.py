@@ -84,6 +84,8 @@ class SolveOptions:
     seed: int | None = None
     verbose: bool = False
     warm_start: np.ndarray | None = None
+    stop_at_objective: float | None = None
+    """A hint: stop once an incumbent this good is found (a strategy re-caps the model then); may be ignored."""
 
 
 @dataclass

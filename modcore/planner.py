@@ -124,14 +124,20 @@ class Planner:
         time_limit: float | None = None,
         warm_start: Result | None = None,
         objective_cap: float | None = None,
+        stop_at_objective: float | None = None,
+        backend: str | None = None,
     ) -> Result:
         """Solve ``scene`` exactly (no slicing) with the configured backend and encoding.
 
         ``objective_cap`` (and the config's ``objective_cap``, the smaller
         wins) cuts the model to the solutions that cost no more
         (:mod:`modcore.cost_bounds`): same optimum, tighter encoding.
+        ``stop_at_objective`` asks the backend to stop at an incumbent that good.
+        ``backend`` names another backend for this solve (e.g. CP-SAT for an
+        incumbent); its options are the config's only if it is the configured one.
         """
         dynamics = self.robot_dynamics(scene)
+        solver_backend = self._backend_named(backend)
         caps = [c for c in (objective_cap, self.config.objective_cap) if c is not None]
         cap = min(caps) if caps else None
         build_start = time.perf_counter()
@@ -143,20 +149,21 @@ class Planner:
             threads=self.config.threads,
             seed=self.config.seed,
             verbose=self.config.verbose,
+            stop_at_objective=stop_at_objective,
         )
         start_record = None
         if warm_start is not None:
-            x0, start_record = self._warm_start(built, warm_start, options)
+            x0, start_record = self._warm_start(built, warm_start, options, solver_backend)
             options = dataclasses.replace(options, warm_start=x0)
-        check_capabilities(self.backend, built.model, options, self.encoding.requires)
-        backend_result = self._call_backend(built, options)
+        check_capabilities(solver_backend, built.model, options, self.encoding.requires)
+        backend_result = self._call_backend(built, options, solver_backend)
         polish_record = None
         if self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None:
             backend_result, polish_record = self._polish(built, backend_result, options)
         result = Result(
             scene=scene.name,
             status=backend_result.status,
-            backend=self.backend.name,
+            backend=solver_backend.name,
             encoding=self.encoding.name,
             slicing={},
             tau=scene.tau,
@@ -183,7 +190,7 @@ class Planner:
         if result.status.has_solution:
             if backend_result.x is None or np.shape(backend_result.x) != (built.model.n_variables,):
                 result.status = Status.ERROR
-                result.message = f"backend {self.backend.name!r} reported {backend_result.status.value} without a solution vector"
+                result.message = f"backend {solver_backend.name!r} reported {backend_result.status.value} without a solution vector"
             else:
                 trajectory = built.trajectory(np.asarray(backend_result.x, float))
                 result.robot = trajectory.robot
@@ -195,13 +202,24 @@ class Planner:
         self._verify_into(scene, result, dynamics)
         return result
 
-    def _warm_start(self, built: BuiltModel, start: Result, options: SolveOptions) -> tuple[np.ndarray, dict[str, Any]]:
+    def _backend_named(self, name: str | None) -> Backend:
+        """The configured backend, or another one by name (made once, with default options)."""
+        if name is None or name == self.backend.name:
+            return self.backend
+        cache = self.__dict__.setdefault("_other_backends", {})
+        if name not in cache:
+            cache[name] = self._make("backend", name, {})
+        return cache[name]
+
+    def _warm_start(
+        self, built: BuiltModel, start: Result, options: SolveOptions, backend: Backend
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """The start vector of ``start``'s trajectory, its encoding variables completed by the backend."""
         begin = time.perf_counter()
         x0 = warm_start_vector(built, start)
-        how = "not completed: the backend takes no warm start"
-        if self.backend.capabilities.warm_start:
-            x0, how = complete_warm_start(built.model, x0, self.backend, options)
+        how = "not completed: the backend takes no warm start or is not exact"
+        if backend.capabilities.warm_start and backend.capabilities.exact:
+            x0, how = complete_warm_start(built.model, x0, backend, options)
         return x0, {"objective": start.objective, "completion": how, "seconds": round(time.perf_counter() - begin, 3)}
 
     def _polish(self, built: BuiltModel, outcome: BackendResult, options: SolveOptions) -> tuple[BackendResult, dict[str, Any]]:
@@ -225,24 +243,25 @@ class Planner:
         gap = relative_gap(polished.objective, outcome.best_bound) if outcome.best_bound is not None else outcome.gap
         return dataclasses.replace(outcome, x=polished.x, objective=polished.objective, gap=gap, wall_seconds=seconds), record
 
-    def _call_backend(self, built: BuiltModel, options: SolveOptions) -> BackendResult:
+    def _call_backend(self, built: BuiltModel, options: SolveOptions, backend: Backend | None = None) -> BackendResult:
         """Run the backend; an exception from it becomes an ``error`` result, not a crash."""
+        backend = backend or self.backend
         start = time.perf_counter()
         try:
-            outcome = self.backend.solve(built.model, options)
+            outcome = backend.solve(built.model, options)
         except ModcoreError:
             raise
         except Exception as exc:  # noqa: BLE001 - a misbehaving plugin must not crash the user
             return BackendResult(
                 Status.ERROR,
                 wall_seconds=time.perf_counter() - start,
-                message=f"backend {self.backend.name!r} failed: {type(exc).__name__}: {exc}",
+                message=f"backend {backend.name!r} failed: {type(exc).__name__}: {exc}",
             )
         if not isinstance(outcome, BackendResult):
             return BackendResult(
                 Status.ERROR,
                 wall_seconds=time.perf_counter() - start,
-                message=f"backend {self.backend.name!r} returned {type(outcome).__name__}, not a BackendResult",
+                message=f"backend {backend.name!r} returned {type(outcome).__name__}, not a BackendResult",
             )
         return outcome
 

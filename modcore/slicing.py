@@ -32,12 +32,16 @@ class WindowSolver(Protocol):
         time_limit: float | None = None,
         warm_start: Result | None = None,
         objective_cap: float | None = None,
+        stop_at_objective: float | None = None,
+        backend: str | None = None,
     ) -> Result:
         """Solve ``scene`` unsliced with the configured backend and encoding; verified.
 
         ``objective_cap``: the cost of a known solution (e.g. ``warm_start``'s);
         the model is cut to what can do at least as well (see
-        :mod:`modcore.cost_bounds`).
+        :mod:`modcore.cost_bounds`).  ``stop_at_objective``: a hint to stop
+        once an incumbent this good is found.  ``backend``: another backend
+        plugin for this one solve (e.g. ``cpsat`` for a fast incumbent).
         """
 
     @property

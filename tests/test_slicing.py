@@ -179,6 +179,67 @@ def test_warmstart_keeps_the_sliced_answer_when_the_exact_solve_does_worse() -> 
     assert kept.objective == warm.objective and kept.status is modcore.Status.FEASIBLE
     assert kept.best_bound == warm.objective / 2
     assert kept.mip_gap == pytest.approx(0.5)
-    assert "sliced answer is kept" in kept.message
+    assert "warm start is kept" in kept.message
     lost = dataclasses.replace(worse, status=modcore.Status.NO_SOLUTION, robot=None, controls=None, obstacles=None)
     assert _no_worse_than(lost, warm).objective == warm.objective
+
+
+class _ScriptedSolver:
+    """A WindowSolver whose exact solves return scripted objectives and record what they were asked."""
+
+    def __init__(self, scene: modcore.Scene, template: modcore.Result, script: list[tuple[str, float]]) -> None:
+        self.scene, self.template, self.script, self.calls = scene, template, list(script), []
+
+    time_limit = None
+
+    def robot_dynamics(self, scene):  # type: ignore[no-untyped-def]
+        return modcore.Planner().robot_dynamics(scene)
+
+    def solve_window(self, scene, time_limit=None, warm_start=None, objective_cap=None, stop_at_objective=None):  # type: ignore[no-untyped-def]
+        self.calls.append({"cap": objective_cap, "stop": stop_at_objective, "warm": warm_start.objective})
+        status, objective = self.script.pop(0)
+        return dataclasses.replace(self.template, status=modcore.Status(status), objective=objective,
+                                   best_bound=objective * 0.9, model={"binaries": 10})
+
+
+def test_warmstart_recaps_when_the_incumbent_cuts_the_budget_and_stops_at_the_proof() -> None:
+    """Each round is capped at the incumbent's cost; a round stopped at ``stop_at`` starts another."""
+    from modcore.cost_bounds import free_path_cost
+    from modcore_plugins.warmstart import WarmStartedExact
+
+    scene = go_around_scene()
+    warm = modcore.solve(scene, slices=2, time_limit=60)
+    free = free_path_cost(scene)
+    first_stop = free + 0.7 * (warm.objective - free)
+    solver = _ScriptedSolver(scene, warm, [("feasible", first_stop - 1e-3), ("feasible", warm.objective * 10),
+                                           ("optimal", 0.0)])
+    exact, rounds = WarmStartedExact(recap=0.3)._capped_rounds(scene, solver, warm, 0.0)
+    assert [c["cap"] for c in solver.calls] == [warm.objective, first_stop - 1e-3]
+    assert solver.calls[0]["stop"] == pytest.approx(first_stop)
+    # The second round did worse than its start and was not stopped early: the start is kept and the loop ends.
+    assert len(rounds) == 2 and exact.objective == pytest.approx(first_stop - 1e-3)
+    solver = _ScriptedSolver(scene, warm, [("optimal", warm.objective)])
+    exact, rounds = WarmStartedExact(recap=0.0)._capped_rounds(scene, solver, warm, 0.0)
+    assert solver.calls == [{"cap": warm.objective, "stop": None, "warm": warm.objective}]
+    assert exact.status is modcore.Status.OPTIMAL and len(rounds) == 1
+    from modcore.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="recap"):
+        WarmStartedExact(recap=1.0)
+
+
+@pytest.mark.parametrize("source", ["cpsat", "both"])
+def test_warmstart_takes_its_incumbent_from_cpsat_and_proves_it(source: str) -> None:
+    """CP-SAT's polished answer starts the capped exact solve; a start proven optimal is reported optimal."""
+    from modcore.testing.references import reference_problem
+
+    ref = reference_problem("corridor_small")
+    config = modcore.SolveConfig(encoding="bigm-tight", slicing="warmstart", slices=2, time_limit=60,
+                                 slicing_options={"incumbent": source})
+    result = modcore.Planner(config).solve(ref.scene)
+    record = result.slicing["warm_start"]
+    assert record["source"] == source and record["cpsat_objective"] is not None
+    assert ("uniform_objective" in record) == (source == "both")
+    assert result.status is modcore.Status.OPTIMAL and result.verification["ok"]
+    assert result.objective == pytest.approx(ref.objective, rel=1e-4)
+    assert result.objective <= record["objective"] + 1e-9

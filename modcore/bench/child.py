@@ -123,13 +123,13 @@ class _ReportingPlanner(Planner):
         self.model_size: dict[str, Any] = {}
 
     def solve_window(self, scene: Scene, time_limit: float | None = None, warm_start: Result | None = None,
-                     objective_cap: float | None = None) -> Result:
+                     **options: Any) -> Result:
         self._windows += 1
         m = self.config.slices
         self._state["phase"] = (f"solving window {self._windows}/{m}" if self._windows <= m
                                 else f"solving window {self._windows}") if m > 1 or self._windows > 1 else "exact solve"
         self._send({"event": "phase", "phase": self._state["phase"]})
-        result = super().solve_window(scene, time_limit=time_limit, warm_start=warm_start, objective_cap=objective_cap)
+        result = super().solve_window(scene, time_limit=time_limit, warm_start=warm_start, **options)
         if (result.model.get("binaries") or -1) > (self.model_size.get("binaries") or -1):
             self.model_size = {k: result.model.get(k) for k in ("variables", "binaries", "rows")}
         self._send({"event": "window", "index": self._windows, "of": m, "status": result.status.value,

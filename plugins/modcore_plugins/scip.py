@@ -102,6 +102,8 @@ class ScipBackend(Backend):
             scip.setParam("randomization/randomseedshift", int(options.seed))
         if options.threads is not None:
             scip.setParam("lp/threads", int(options.threads))
+        if options.stop_at_objective is not None:
+            scip.setParam("limits/primal", float(options.stop_at_objective))
         for key, value in dict(self.options["parameters"]).items():
             try:
                 scip.setParam(key, value)

@@ -7,7 +7,9 @@ first, see ``modcore.warm_start``), and its cost cuts the exact model to what
 can do at least as well (``modcore.cost_bounds``: smaller boxes, smaller M,
 far pairs dropped; option ``cap``).  The exact solve so starts with an
 incumbent: stopped at any time it returns a feasible answer at least as good
-as the sliced one, with its gap; given the time, it proves the optimum.
+as the sliced one, with its gap; given the time, it proves the optimum.  When
+its incumbent has cut the obstacles' budget ``J - J_free`` enough (option
+``recap``), it restarts capped at the new cost, on a smaller model.
 Needs a backend that declares warm start.
 """
 
@@ -17,6 +19,7 @@ import dataclasses
 import time
 
 from modcore.backend import Status, relative_gap
+from modcore.cost_bounds import free_path_cost
 from modcore.errors import ConfigError
 from modcore.plugin import hookimpl
 from modcore.result import Result
@@ -25,63 +28,139 @@ from modcore.slicing import SlicingStrategy, WindowSolver
 from modcore_plugins.uniform import solve_uniform
 
 
+INCUMBENT_SOURCES = ("uniform", "cpsat", "both")
+CPSAT_DEFAULT_SECONDS = 30.0
+"""CP-SAT's time for an incumbent when the solve has no time limit."""
+
+
 class WarmStartedExact(SlicingStrategy):
     """Uniform slicing for an incumbent, then the exact solve from it."""
 
     name = "warmstart"
     description = "exact solve with a MIP start from uniform slicing (anytime, proves the optimum)"
     needs_warm_start = True
-    option_defaults = {"slices": 2, "warm_share": 0.25, "cap": True}
+    option_defaults = {
+        "slices": 2, "warm_share": 0.25, "cap": True, "recap": 0.3, "max_rounds": 8,
+        "incumbent": "uniform", "cpsat_share": 0.25,
+    }
     option_help = {
         "slices": "slices of the uniform pass when --slices is 1",
         "warm_share": "share of the time limit given to the uniform pass (0 < share < 1)",
         "cap": "cut the exact model to what can beat the sliced answer (modcore.cost_bounds; same optimum)",
+        "recap": "restart, re-capped, once the incumbent cuts the obstacles' budget J - J_free by this share (0: never)",
+        "max_rounds": "at most this many capped exact solves",
+        "incumbent": "where the first incumbent comes from: uniform, cpsat (the whole scene) or both (the better)",
+        "cpsat_share": "share of the time limit given to CP-SAT when incumbent is cpsat or both",
     }
 
     def __init__(self, **options: object) -> None:
         super().__init__(**options)
         if not 0 < self.options["warm_share"] < 1:
             raise ConfigError(f"slicing 'warmstart': warm_share must be in (0, 1), got {self.options['warm_share']}")
+        if not 0 <= self.options["recap"] < 1:
+            raise ConfigError(f"slicing 'warmstart': recap must be in [0, 1), got {self.options['recap']}")
+        if self.options["max_rounds"] < 1:
+            raise ConfigError(f"slicing 'warmstart': max_rounds must be >= 1, got {self.options['max_rounds']}")
+        if self.options["incumbent"] not in INCUMBENT_SOURCES:
+            raise ConfigError(f"slicing 'warmstart': incumbent must be one of {', '.join(INCUMBENT_SOURCES)}, "
+                              f"got {self.options['incumbent']!r}")
+        if not 0 < self.options["cpsat_share"] < 1:
+            raise ConfigError(f"slicing 'warmstart': cpsat_share must be in (0, 1), got {self.options['cpsat_share']}")
         if self.options["slices"] < 1:
             raise ConfigError(f"slicing 'warmstart': slices must be >= 1, got {self.options['slices']}")
 
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
         m = slices if slices > 1 else min(self.options["slices"], scene.horizon - 1)
-        limit = solver.time_limit
         start = time.perf_counter()
-        warm = solve_uniform(scene, m, solver, None if limit is None else limit * self.options["warm_share"])
-        warm_seconds = time.perf_counter() - start
-        remaining = None if limit is None else max(0.1, limit - warm_seconds)
-        record = {
-            "slices": m,
-            "status": warm.status.value,
-            "objective": warm.objective,
-            "seconds": warm_seconds,
-        }
+        warm, record = self._incumbent(scene, m, solver)
         if not warm.has_solution:
-            exact = solver.solve_window(scene, time_limit=remaining)
+            exact = solver.solve_window(scene, time_limit=_remaining(limit, start))
+            rounds: list[dict[str, object]] = []
         else:
-            cap = warm.objective if self.options["cap"] else None
-            exact = solver.solve_window(scene, time_limit=remaining, warm_start=warm, objective_cap=cap)
-            exact = _no_worse_than(exact, warm)
-        exact.slicing = {"warm_start": record}
+            exact, rounds = self._capped_rounds(scene, solver, warm, start)
+        exact.slicing = {"warm_start": record, "rounds": rounds}
         exact.solve_seconds = time.perf_counter() - start
         return exact
+
+    def _incumbent(self, scene: Scene, m: int, solver: WindowSolver) -> tuple[Result, dict[str, object]]:
+        """The first incumbent: uniform slicing, CP-SAT on the whole scene, or the better of both."""
+        limit, source = solver.time_limit, self.options["incumbent"]
+        start = time.perf_counter()
+        record: dict[str, object] = {"source": source}
+        warm: Result | None = None
+        if source in ("uniform", "both"):
+            warm = solve_uniform(scene, m, solver, None if limit is None else limit * self.options["warm_share"])
+            record.update(slices=m, uniform_status=warm.status.value, uniform_objective=warm.objective,
+                          uniform_seconds=round(time.perf_counter() - start, 3))
+        if source in ("cpsat", "both"):
+            began = time.perf_counter()
+            share = limit * self.options["cpsat_share"] if limit is not None else CPSAT_DEFAULT_SECONDS
+            hint = warm if warm is not None and warm.has_solution else None
+            cp = solver.solve_window(scene, time_limit=share, warm_start=hint, backend="cpsat")
+            record.update(cpsat_status=cp.status.value, cpsat_objective=cp.objective,
+                          cpsat_seconds=round(time.perf_counter() - began, 3))
+            if cp.has_solution and (warm is None or not warm.has_solution or cp.objective < warm.objective):
+                warm = cp
+        assert warm is not None
+        record.update(status=warm.status.value, objective=warm.objective, seconds=time.perf_counter() - start)
+        return warm, record
+
+    def _capped_rounds(
+        self, scene: Scene, solver: WindowSolver, incumbent: Result, start: float
+    ) -> tuple[Result, list[dict[str, object]]]:
+        """Exact solves from the incumbent, each capped at its cost; re-capped when it improves enough.
+
+        A round stops early (``stop_at_objective``) once its incumbent has cut
+        the obstacles' budget ``J - J_free`` by the share ``recap``: the next
+        round's model, capped at that cost, is smaller.  The last round runs
+        to the proof or the time limit.
+        """
+        rounds: list[dict[str, object]] = []
+        free = free_path_cost(scene)
+        while True:
+            cap = incumbent.objective if self.options["cap"] else None
+            stop = None
+            if cap is not None and self.options["recap"] > 0 and len(rounds) + 1 < self.options["max_rounds"]:
+                stop = free + (1.0 - self.options["recap"]) * (cap - free)
+            began = time.perf_counter()
+            exact = solver.solve_window(
+                scene, time_limit=_remaining(solver.time_limit, start), warm_start=incumbent,
+                objective_cap=cap, stop_at_objective=stop,
+            )
+            exact = _no_worse_than(exact, incumbent)
+            rounds.append({
+                "cap": cap, "stop_at": stop, "status": exact.status.value, "objective": exact.objective,
+                "best_bound": exact.best_bound, "binaries": exact.model.get("binaries"),
+                "seconds": round(time.perf_counter() - began, 3),
+            })
+            stopped_early = stop is not None and exact.objective is not None and exact.objective <= stop + 1e-9
+            incumbent = exact
+            out_of_time = solver.time_limit is not None and _remaining(solver.time_limit, start) <= 0.5
+            if exact.status is Status.OPTIMAL or not stopped_early or out_of_time:
+                return exact, rounds
+
+
+def _remaining(limit: float | None, start: float) -> float | None:
+    """Seconds left of ``limit`` since ``start`` (at least 0.1; None without a limit)."""
+    return None if limit is None else max(0.1, limit - (time.perf_counter() - start))
 
 
 def _no_worse_than(exact: Result, warm: Result) -> Result:
     """The exact solve's answer, or the warm one where the backend lost or did not keep the start.
 
     A backend may drop a partial MIP start it cannot complete in time (SCIP
-    did on SQUARE-36); the answer is then at least the sliced one, with the
-    exact solve's bound (so its gap stays valid).
+    did on SQUARE-36), or prove an optimum a hair above the start (CP-SAT's
+    polished answer, within the gap); the answer is then the start, with the
+    exact solve's bound (so its gap stays valid) and, if proven, its status.
     """
     if exact.has_solution and exact.objective is not None and exact.objective <= warm.objective + 1e-9:
         return exact
-    kept = dataclasses.replace(warm, status=Status.FEASIBLE, best_bound=exact.best_bound, model=exact.model)
+    # The warm answer is no worse than the exact one: if that one is proven optimal, so is the warm one.
+    status = Status.OPTIMAL if exact.status is Status.OPTIMAL else Status.FEASIBLE
+    kept = dataclasses.replace(warm, status=status, best_bound=exact.best_bound, model=exact.model)
     kept.mip_gap = relative_gap(warm.objective, exact.best_bound)
     outcome = "ended " + exact.status.value if not exact.has_solution else f"found J = {exact.objective:.6g} only"
-    kept.message = f"exact solve {outcome} ({exact.message}); the sliced answer is kept"
+    kept.message = f"exact solve {outcome} ({exact.message}); the warm start is kept"
     kept.extra = {**warm.extra, "exact_status": exact.status.value, "exact_objective": exact.objective}
     return kept
 
