@@ -196,8 +196,12 @@ class _ScriptedSolver:
         return modcore.Planner().robot_dynamics(scene)
 
     def solve_window(self, scene, time_limit=None, warm_start=None, objective_cap=None, stop_at_objective=None):  # type: ignore[no-untyped-def]
-        self.calls.append({"cap": objective_cap, "stop": stop_at_objective, "warm": warm_start.objective})
+        self.calls.append({"cap": objective_cap, "stop": stop_at_objective,
+                           "warm": None if warm_start is None else warm_start.objective})
         status, objective = self.script.pop(0)
+        if objective is None:
+            return dataclasses.replace(self.template, status=modcore.Status(status), objective=None, robot=None,
+                                       controls=None, obstacles=None, best_bound=None, model={})
         return dataclasses.replace(self.template, status=modcore.Status(status), objective=objective,
                                    best_bound=objective * 0.9, model={"binaries": 10})
 
@@ -243,3 +247,16 @@ def test_warmstart_takes_its_incumbent_from_cpsat_and_proves_it(source: str) -> 
     assert result.status is modcore.Status.OPTIMAL and result.verification["ok"]
     assert result.objective == pytest.approx(ref.objective, rel=1e-4)
     assert result.objective <= record["objective"] + 1e-9
+
+
+def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
+    """No sliced incumbent (its first window timed out): the exact solve runs uncapped, without a start."""
+    from modcore_plugins.warmstart import WarmStartedExact
+
+    scene = go_around_scene()
+    template = modcore.solve(scene, time_limit=60)
+    solver = _ScriptedSolver(scene, template, [("no_solution", None), ("optimal", template.objective)])
+    result = WarmStartedExact().run(scene, 2, solver)
+    assert result.status is modcore.Status.OPTIMAL
+    assert solver.calls[-1] == {"cap": None, "stop": None, "warm": None}
+    assert result.slicing["warm_start"]["uniform_status"] == "no_solution" and result.slicing["rounds"] == []

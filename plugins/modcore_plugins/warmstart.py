@@ -74,7 +74,7 @@ class WarmStartedExact(SlicingStrategy):
         start = time.perf_counter()
         warm, record = self._incumbent(scene, m, solver)
         if not warm.has_solution:
-            exact = solver.solve_window(scene, time_limit=_remaining(limit, start))
+            exact = solver.solve_window(scene, time_limit=_remaining(solver.time_limit, start))
             rounds: list[dict[str, object]] = []
         else:
             exact, rounds = self._capped_rounds(scene, solver, warm, start)
