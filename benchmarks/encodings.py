@@ -68,6 +68,8 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "warmstart-nocap": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 2,
                         "slicing_options": {"cap": False}},
     "warmstart+bigm": {"encoding": "bigm", "slicing": "warmstart", "slices": 2},
+    "warmstart+cpsat": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 2,
+                        "slicing_options": {"incumbent": "both"}},
 }
 """The exact configurations compared (one line each); ``bigm`` is the reference of the ratios."""
 

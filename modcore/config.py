@@ -16,9 +16,11 @@ kind::
     compare_exact = false   # also solve unsliced and report epsilon against it
     reference_objective = 12.3   # or give the known optimum J* (optional)
     polish = false          # re-solve the QP with the backend's binaries fixed
-    polish_backend = "qpsolvers"
+    polish_backend = "qpsolvers"    # the convex-QP backend of polish and probing
     objective_cap = 130.0   # optional: the cost of a known solution; the model is cut to
                             # what can do at least as well (same optimum, tighter M)
+    probe = false           # with a cap: fix the binaries the capped relaxation rules out
+    probe_share = 0.2       # share of the time limit probing may take
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
     [polish_options]        # passed to the polish backend, e.g. solver = "highs"
@@ -61,6 +63,8 @@ class SolveConfig:
     polish_backend: str = "qpsolvers"
     polish_options: Mapping[str, Any] = field(default_factory=dict)
     objective_cap: float | None = None
+    probe: bool = False
+    probe_share: float = 0.2
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -100,7 +104,10 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
         _number(source, "objective_cap", config.objective_cap)
         if config.objective_cap < 0:
             raise ConfigError(f"{source}: objective_cap: must be >= 0 (a cost), got {config.objective_cap!r}")
-    for key in ("verbose", "polish", "compare_exact"):
+    _number(source, "probe_share", config.probe_share)
+    if not 0 < config.probe_share < 1:
+        raise ConfigError(f"{source}: probe_share: must be in (0, 1), got {config.probe_share!r}")
+    for key in ("verbose", "polish", "compare_exact", "probe"):
         if not isinstance(getattr(config, key), bool):
             raise ConfigError(f"{source}: {key}: must be true or false, got {getattr(config, key)!r}")
     for key in _OPTION_TABLES:

@@ -24,11 +24,16 @@ from modcore.errors import ModcoreError, PluginError, SceneError
 from modcore.formulation import BuiltModel, build_model
 from modcore.plugin import PluginRegistry, default_registry
 from modcore.polish import keep_better, polish
+from modcore.probing import probe_binaries
 from modcore.result import Result
 from modcore.scene import Scene
 from modcore.slicing import SlicingStrategy, epsilon_report
 from modcore.verify import verify
 from modcore.warm_start import complete_warm_start, warm_start_vector
+
+
+PROBE_SECONDS_WITHOUT_LIMIT = 60.0
+"""The budget probing takes a share of when the solve has no time limit."""
 
 
 class Planner:
@@ -126,6 +131,7 @@ class Planner:
         objective_cap: float | None = None,
         stop_at_objective: float | None = None,
         backend: str | None = None,
+        probe: bool | None = None,
     ) -> Result:
         """Solve ``scene`` exactly (no slicing) with the configured backend and encoding.
 
@@ -135,6 +141,8 @@ class Planner:
         ``stop_at_objective`` asks the backend to stop at an incumbent that good.
         ``backend`` names another backend for this solve (e.g. CP-SAT for an
         incumbent); its options are the config's only if it is the configured one.
+        ``probe`` (default: the config's ``probe``): with a cap, first fix the
+        binaries the capped relaxation rules out (:mod:`modcore.probing`).
         """
         dynamics = self.robot_dynamics(scene)
         solver_backend = self._backend_named(backend)
@@ -143,8 +151,14 @@ class Planner:
         build_start = time.perf_counter()
         built = build_model(scene, dynamics, self.obstacle_dynamics, self.encoding, cap)
         build_seconds = time.perf_counter() - build_start
+        limit = time_limit if time_limit is not None else self.config.time_limit
+        probe_record = None
+        if cap is not None and (self.config.probe if probe is None else probe) and built.model.n_binaries:
+            built, probe_record = self._probe(built, cap, limit)
+            if limit is not None:
+                limit = max(0.1, limit - probe_record["seconds"])
         options = SolveOptions(
-            time_limit=time_limit if time_limit is not None else self.config.time_limit,
+            time_limit=limit,
             mip_gap=self.config.mip_gap,
             threads=self.config.threads,
             seed=self.config.seed,
@@ -187,6 +201,8 @@ class Planner:
             result.extra["polish"] = polish_record
         if start_record is not None:
             result.extra["warm_start"] = start_record
+        if probe_record is not None:
+            result.extra["probe"] = probe_record
         if result.status.has_solution:
             if backend_result.x is None or np.shape(backend_result.x) != (built.model.n_variables,):
                 result.status = Status.ERROR
@@ -202,13 +218,20 @@ class Planner:
         self._verify_into(scene, result, dynamics)
         return result
 
-    def _backend_named(self, name: str | None) -> Backend:
-        """The configured backend, or another one by name (made once, with default options)."""
+    def _probe(self, built: BuiltModel, cap: float, limit: float | None) -> tuple[BuiltModel, dict[str, Any]]:
+        """``built`` with the binaries fixed that the relaxation capped at ``cap`` rules out."""
+        budget = self.config.probe_share * (limit if limit is not None else PROBE_SECONDS_WITHOUT_LIMIT)
+        qp_backend = self._backend_named(self.config.polish_backend, self.config.polish_options)
+        model, report = probe_binaries(built.model, cap, qp_backend, budget)
+        return dataclasses.replace(built, model=model), report.as_dict()
+
+    def _backend_named(self, name: str | None, options: Any = None) -> Backend:
+        """The configured backend, or another one by name (made once, with ``options`` or the defaults)."""
         if name is None or name == self.backend.name:
             return self.backend
         cache = self.__dict__.setdefault("_other_backends", {})
         if name not in cache:
-            cache[name] = self._make("backend", name, {})
+            cache[name] = self._make("backend", name, options or {})
         return cache[name]
 
     def _warm_start(

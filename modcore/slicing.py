@@ -34,6 +34,7 @@ class WindowSolver(Protocol):
         objective_cap: float | None = None,
         stop_at_objective: float | None = None,
         backend: str | None = None,
+        probe: bool | None = None,
     ) -> Result:
         """Solve ``scene`` unsliced with the configured backend and encoding; verified.
 
@@ -42,6 +43,8 @@ class WindowSolver(Protocol):
         :mod:`modcore.cost_bounds`).  ``stop_at_objective``: a hint to stop
         once an incumbent this good is found.  ``backend``: another backend
         plugin for this one solve (e.g. ``cpsat`` for a fast incumbent).
+        ``probe``: with a cap, fix first the binaries the capped relaxation
+        rules out (:mod:`modcore.probing`); None: as configured.
         """
 
     @property

@@ -159,3 +159,45 @@ def ref_scene_file(tmp_path):  # type: ignore[no-untyped-def]
     path = tmp_path / "push.toml"
     path.write_text(scene_to_toml(make_scene(robot=make_robot(bounds={"x": (-0.5, 2.5), "y": (-0.1, 0.1)}), name="push")))
     return path
+
+
+@pytest.mark.parametrize("name", ["one_obstacle", "fig2_small", "corridor_small", "double_integrator"])
+def test_probing_under_the_cap_keeps_the_optimum(name: str) -> None:
+    """Probing fixes only binaries no solution under the cap can use: the capped optimum survives it."""
+    from modcore.probing import probe_binaries
+
+    ref = reference_problem(name)
+    planner = Planner(SolveConfig(encoding="bigm-tight", time_limit=60))
+    solved = planner.solve_window(ref.scene)
+    built = build_model(ref.scene, planner.robot_dynamics(ref.scene), planner.obstacle_dynamics,
+                        planner.encoding, solved.objective)
+    qp = planner._backend_named("qpsolvers")
+    probed, report = probe_binaries(built.model, solved.objective, qp, seconds=30)
+    assert report.qps >= 1 and not report.infeasible and report.stopped == "done"
+    assert report.root_bound is not None and report.root_bound <= solved.objective * (1 + 1e-6)
+    fixed = probed.binary & (probed.lb == probed.ub)
+    assert int(fixed.sum()) >= report.fixed
+    # The optimum with its binaries completed is feasible in the probed model.
+    from modcore.backend import SolveOptions
+
+    x, how = complete_warm_start(probed, warm_start_vector(built, solved), planner.backend, SolveOptions(time_limit=10))
+    assert how.startswith("completed"), how
+    assert probed.max_violation(x) <= 1e-6
+    again = Planner(SolveConfig(encoding="bigm-tight", time_limit=60, probe=True)).solve_window(
+        ref.scene, objective_cap=solved.objective)
+    assert again.status.value == "optimal" and again.objective == pytest.approx(ref.objective, rel=1e-4)
+    assert again.extra["probe"]["qps"] >= 1
+
+
+def test_probing_rules_out_a_cap_below_the_relaxation() -> None:
+    """A cap below the relaxation's optimum: the relaxation is above it, nothing is fixed, and it says so."""
+    from modcore.probing import probe_binaries
+
+    ref = reference_problem("fig2_small")
+    planner = Planner(SolveConfig(encoding="bigm-tight"))
+    built = planner.build(ref.scene)
+    probed, report = probe_binaries(built.model, 1e-3, planner._backend_named("qpsolvers"), seconds=10)
+    assert probed is built.model and report.fixed == 0 and report.infeasible
+    assert "above the cap" in report.stopped
+    with pytest.raises(ConfigError, match="probe_share"):
+        SolveConfig(probe_share=1.5)

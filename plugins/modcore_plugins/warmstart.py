@@ -41,7 +41,7 @@ class WarmStartedExact(SlicingStrategy):
     needs_warm_start = True
     option_defaults = {
         "slices": 2, "warm_share": 0.25, "cap": True, "recap": 0.3, "max_rounds": 8,
-        "incumbent": "uniform", "cpsat_share": 0.25,
+        "incumbent": "uniform", "cpsat_share": 0.25, "probe": False,
     }
     option_help = {
         "slices": "slices of the uniform pass when --slices is 1",
@@ -51,6 +51,7 @@ class WarmStartedExact(SlicingStrategy):
         "max_rounds": "at most this many capped exact solves",
         "incumbent": "where the first incumbent comes from: uniform, cpsat (the whole scene) or both (the better)",
         "cpsat_share": "share of the time limit given to CP-SAT when incumbent is cpsat or both",
+        "probe": "before each capped solve, fix the binaries the capped relaxation rules out (modcore.probing)",
     }
 
     def __init__(self, **options: object) -> None:
@@ -125,11 +126,12 @@ class WarmStartedExact(SlicingStrategy):
             began = time.perf_counter()
             exact = solver.solve_window(
                 scene, time_limit=_remaining(solver.time_limit, start), warm_start=incumbent,
-                objective_cap=cap, stop_at_objective=stop,
+                objective_cap=cap, stop_at_objective=stop, probe=self.options["probe"] or None,
             )
             exact = _no_worse_than(exact, incumbent)
             rounds.append({
                 "cap": cap, "stop_at": stop, "status": exact.status.value, "objective": exact.objective,
+                "probe": exact.extra.get("probe"),
                 "best_bound": exact.best_bound, "binaries": exact.model.get("binaries"),
                 "seconds": round(time.perf_counter() - began, 3),
             })
