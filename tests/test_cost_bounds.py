@@ -201,3 +201,14 @@ def test_probing_rules_out_a_cap_below_the_relaxation() -> None:
     assert "above the cap" in report.stopped
     with pytest.raises(ConfigError, match="probe_share"):
         SolveConfig(probe_share=1.5)
+
+
+def test_scip_stops_at_the_objective_it_is_asked_to_reach() -> None:
+    """``stop_at_objective`` (SCIP's limits/primal): the solve ends at the first incumbent that good."""
+    ref = reference_problem("corridor_small")
+    planner = Planner(SolveConfig(encoding="bigm", time_limit=60))
+    stop = ref.objective * 3
+    result = planner.solve_window(ref.scene, stop_at_objective=stop)
+    assert result.status.value == "feasible" and result.verification["ok"]
+    assert result.objective <= stop * (1 + 1e-6)
+    assert result.extra["backend"]["scip_status"] == "primallimit"
