@@ -250,13 +250,28 @@ def test_warmstart_takes_its_incumbent_from_cpsat_and_proves_it(source: str) -> 
 
 
 def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
-    """No sliced incumbent (its first window timed out): the exact solve runs uncapped, without a start."""
+    """No sliced incumbent (a window of m and of 2m slices timed out): the exact solve runs uncapped, cold."""
     from modcore_plugins.warmstart import WarmStartedExact
 
     scene = go_around_scene()
     template = modcore.solve(scene, time_limit=60)
-    solver = _ScriptedSolver(scene, template, [("no_solution", None), ("optimal", template.objective)])
+    script = [("no_solution", None), ("no_solution", None), ("optimal", template.objective)]
+    solver = _ScriptedSolver(scene, template, script)
     result = WarmStartedExact().run(scene, 2, solver)
     assert result.status is modcore.Status.OPTIMAL
     assert solver.calls[-1] == {"cap": None, "stop": None, "warm": None}
     assert result.slicing["warm_start"]["uniform_status"] == "no_solution" and result.slicing["rounds"] == []
+
+
+def test_warmstart_retries_the_uniform_pass_with_shorter_windows() -> None:
+    """A window of m slices found nothing: 2m slices are tried before the exact solve goes cold."""
+    from modcore_plugins.warmstart import WarmStartedExact
+
+    scene = go_around_scene()
+    template = modcore.solve(scene, time_limit=60)
+    # m = 2: the first window fails; 2m = 4 windows succeed (their results only need a trajectory), then exact.
+    script = [("no_solution", None)] + [("optimal", template.objective)] * 5
+    solver = _ScriptedSolver(scene, template, script)
+    result = WarmStartedExact(recap=0.0).run(scene, 2, solver)
+    assert result.slicing["warm_start"]["slices"] == 4
+    assert solver.calls[-1]["cap"] is not None

@@ -1,7 +1,8 @@
 """Exact solve warm-started from uniform slicing.
 
-Uniform slicing (``m`` slices, ``--slices`` or the option ``slices``) runs
-first on a share of the time limit; its joined, verified trajectory is handed
+Uniform slicing (``m`` slices, ``--slices`` or the option ``slices``; ``2m``
+on half the share again if a window finds nothing) runs first on a share of
+the time limit; its joined, verified trajectory is handed
 to the full unsliced solve as a MIP start (its encoding variables completed
 first, see ``modcore.warm_start``), and its cost cuts the exact model to what
 can do at least as well (``modcore.cost_bounds``: smaller boxes, smaller M,
@@ -90,8 +91,14 @@ class WarmStartedExact(SlicingStrategy):
         record: dict[str, object] = {"source": source}
         warm: Result | None = None
         if source in ("uniform", "both"):
-            warm = solve_uniform(scene, m, solver, None if limit is None else limit * self.options["warm_share"])
-            record.update(slices=m, uniform_status=warm.status.value, uniform_objective=warm.objective,
+            share = None if limit is None else limit * self.options["warm_share"]
+            warm = solve_uniform(scene, m, solver, share)
+            used = m
+            if not warm.has_solution and 2 * m <= scene.horizon - 1:
+                # A window found nothing in its time: shorter windows are easier (half the share again).
+                used = 2 * m
+                warm = solve_uniform(scene, used, solver, None if share is None else share / 2)
+            record.update(slices=used, uniform_status=warm.status.value, uniform_objective=warm.objective,
                           uniform_seconds=round(time.perf_counter() - start, 3))
         if source in ("cpsat", "both"):
             began = time.perf_counter()
@@ -126,7 +133,7 @@ class WarmStartedExact(SlicingStrategy):
             began = time.perf_counter()
             exact = solver.solve_window(
                 scene, time_limit=_remaining(solver.time_limit, start), warm_start=incumbent,
-                objective_cap=cap, stop_at_objective=stop, probe=self.options["probe"] or None,
+                objective_cap=cap, stop_at_objective=stop, **({"probe": True} if self.options["probe"] else {}),
             )
             exact = _no_worse_than(exact, incumbent)
             rounds.append({
