@@ -70,6 +70,8 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "warmstart+bigm": {"encoding": "bigm", "slicing": "warmstart", "slices": 2},
     "warmstart+cpsat": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 2,
                         "slicing_options": {"incumbent": "both"}},
+    "warmstart+lazy": {"encoding": "lazy", "encoding_options": {"base": "bigm-tight"}, "slicing": "warmstart",
+                       "slices": 2},
 }
 """The exact configurations compared (one line each); ``bigm`` is the reference of the ratios."""
 
