@@ -46,6 +46,7 @@ class Planner:
         self.encoding: CollisionEncoding = self._make("encoding", self.config.encoding, self.config.encoding_options)
         self.strategy: SlicingStrategy = self._make("slicing", self.config.slicing, self.config.slicing_options)
         self.obstacle_dynamics = self._dynamics(OBSTACLE_MODEL, ObstacleDynamics)
+        self._other_backends: dict[str, Backend] = {}
         self.polisher: Backend | None = (
             self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
         )
@@ -168,7 +169,8 @@ class Planner:
         start_record = None
         if warm_start is not None:
             x0, start_record = self._warm_start(built, warm_start, options, solver_backend)
-            options = dataclasses.replace(options, warm_start=x0)
+            left = None if limit is None else max(0.1, limit - start_record["seconds"])
+            options = dataclasses.replace(options, warm_start=x0, time_limit=left)
         check_capabilities(solver_backend, built.model, options, self.encoding.requires)
         backend_result = self._call_backend(built, options, solver_backend)
         polish_record = None
@@ -229,10 +231,9 @@ class Planner:
         """The configured backend, or another one by name (made once, with ``options`` or the defaults)."""
         if name is None or name == self.backend.name:
             return self.backend
-        cache = self.__dict__.setdefault("_other_backends", {})
-        if name not in cache:
-            cache[name] = self._make("backend", name, options or {})
-        return cache[name]
+        if name not in self._other_backends:
+            self._other_backends[name] = self._make("backend", name, options or {})
+        return self._other_backends[name]
 
     def _warm_start(
         self, built: BuiltModel, start: Result, options: SolveOptions, backend: Backend
