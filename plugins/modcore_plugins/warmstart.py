@@ -38,7 +38,7 @@ class WarmStartedExact(SlicingStrategy):
     """Uniform slicing for an incumbent, then the exact solve from it."""
 
     name = "warmstart"
-    description = "exact solve with a MIP start from uniform slicing (anytime, proves the optimum)"
+    description = "exact solves capped at an incumbent's cost (uniform slicing or CP-SAT), re-capped as it improves"
     needs_warm_start = True
     option_defaults = {
         "slices": 2, "warm_share": 0.25, "cap": True, "recap": 0.3, "max_rounds": 8,
