@@ -223,7 +223,7 @@ class Planner:
     def _probe(self, built: BuiltModel, cap: float, limit: float | None) -> tuple[BuiltModel, dict[str, Any]]:
         """``built`` with the binaries fixed that the relaxation capped at ``cap`` rules out."""
         budget = self.config.probe_share * (limit if limit is not None else PROBE_SECONDS_WITHOUT_LIMIT)
-        qp_backend = self._backend_named(self.config.polish_backend, self.config.polish_options)
+        qp_backend = self.polisher or self._backend_named(self.config.polish_backend, self.config.polish_options)
         model, report = probe_binaries(built.model, cap, qp_backend, budget)
         return dataclasses.replace(built, model=model), report.as_dict()
 

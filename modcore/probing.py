@@ -21,7 +21,7 @@ reports it infeasible; any other outcome leaves the binary free.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,6 +29,7 @@ from modcore.backend import Backend, BackendResult, SolveOptions, Status
 from modcore.cost_bounds import CAP_SLACK
 from modcore.model import MIQPModel
 from modcore.polish import relax_binaries
+from modcore.warm_start import fix_known_variables
 
 PROBE_MARGIN = 1e-5
 """Relative margin above the cap before a relaxation's optimum rules a value out."""
@@ -46,7 +47,6 @@ class ProbeReport:
     root_bound: float | None = None
     stopped: str = "done"
     infeasible: bool = False
-    details: dict[str, object] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
         """The report for a result's ``extra``."""
@@ -147,9 +147,7 @@ def _finish(
     report.seconds = time.perf_counter() - start
     if report.fixed == 0 or report.infeasible:
         return model, report
-    from copy import deepcopy
-
-    probed = deepcopy(model)
+    values = np.full(model.n_variables, np.nan)
     fixed = binaries[lb[binaries] == ub[binaries]]
-    probed.tighten_bounds(fixed, lb[fixed], ub[fixed])
-    return probed, report
+    values[fixed] = lb[fixed]
+    return fix_known_variables(model, values, "probed"), report

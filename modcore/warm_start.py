@@ -41,12 +41,12 @@ def warm_start_vector(built: BuiltModel, start: Result) -> np.ndarray:
     return x
 
 
-def fix_known_variables(model: MIQPModel, x: np.ndarray) -> MIQPModel:
-    """A copy of ``model`` with every finite entry of ``x`` fixed (clipped into its bounds)."""
+def fix_known_variables(model: MIQPModel, x: np.ndarray, suffix: str = "completion") -> MIQPModel:
+    """A copy of ``model`` (named ``name-suffix``) with every finite entry of ``x`` fixed, clipped into its bounds."""
     known = np.flatnonzero(np.isfinite(x))
     value = np.clip(x[known], model.lb[known], model.ub[known])
     copy = deepcopy(model)
-    copy.name = f"{model.name}-completion"
+    copy.name = f"{model.name}-{suffix}"
     copy.tighten_bounds(known, value, value)
     return copy
 
