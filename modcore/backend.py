@@ -53,6 +53,9 @@ class Capabilities:
         Takes indicator rows (``model.row_indicator``; for encodings that need them).
     lazy
         Adds lazy rows on demand (a constraint handler); others add them up front.
+    cuts
+        Reads the model's cuts (cone and objective rows, :mod:`modcore.model`);
+        others ignore them and solve the same problem with a weaker relaxation.
     tolerance
         Relative objective tolerance it promises against the true optimum.
     """
@@ -63,13 +66,14 @@ class Capabilities:
     exact: bool = True
     indicator: bool = False
     lazy: bool = False
+    cuts: bool = False
     tolerance: float = 1e-4
 
     def features(self) -> frozenset[str]:
         """Names of the supported features, as encodings' ``requires`` name them."""
         return frozenset(
             name
-            for name in ("binary", "quadratic_objective", "warm_start", "indicator", "lazy")
+            for name in ("binary", "quadratic_objective", "warm_start", "indicator", "lazy", "cuts")
             if getattr(self, name)
         )
 

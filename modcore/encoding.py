@@ -19,6 +19,33 @@ from modcore.scene import Scene
 
 
 @dataclass(frozen=True)
+class CostView:
+    """Where the objective's pieces are, for encodings whose cuts bound the cost (e.g. ``hull``).
+
+    With ``term(j)`` the objective's own term of variable ``j``
+    (:meth:`MIQPModel.objective_terms`), every solution satisfies
+
+    - ``sum term(robot_parts) + robot_constant >= path_weight * sum_k |p_{k+1} - p_k|^2
+      + goal_weight * |p_T - goal|^2`` (positions only);
+    - for obstacle ``i``, ``sum term(obstacle_parts[i]) >= displacement_weight[i] * |o_k - o_0|^2 / k``
+      after ``k`` steps (Cauchy-Schwarz on its velocities).
+
+    ``displacement_weight`` is None when the obstacle dynamics do not move
+    the position by a fixed multiple of a velocity (no such bound is known).
+    """
+
+    robot_parts: np.ndarray
+    robot_constant: float
+    path_weight: float
+    goal_weight: float
+    goal: np.ndarray
+    robot_start: np.ndarray  # (2,)
+    obstacle_parts: np.ndarray  # (n, m)
+    obstacle_start: np.ndarray  # (n, 2)
+    displacement_weight: np.ndarray | None  # (n,)
+
+
+@dataclass(frozen=True)
 class CollisionContext:
     """What an encoding may read: the scene and the indices of the position variables.
 
@@ -32,6 +59,9 @@ class CollisionContext:
         ``r_robot + r_i`` for every obstacle, shape ``(n_obstacles,)``.
     steps
         Which steps (0-based) need separation; all ``T`` by default.
+    costs
+        Where the objective's pieces are (:class:`CostView`); None when the
+        model's builder does not say.
     """
 
     scene: Scene
@@ -39,6 +69,7 @@ class CollisionContext:
     obstacle_position: np.ndarray
     separation: np.ndarray
     steps: np.ndarray
+    costs: CostView | None = None
 
     @property
     def n_obstacles(self) -> int:

@@ -17,7 +17,7 @@ import numpy as np
 
 from modcore.cost_bounds import cap_bounds, free_path_cost, shrink_obstacle_boxes, shrink_robot_boxes, shrink_speeds
 from modcore.dynamics import LinearDynamics, ObstacleDynamics, RobotDynamics
-from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encoding import CollisionContext, CollisionEncoding, CostView, EncodingReport
 from modcore.errors import ConfigError, SceneError
 from modcore.model import MIQPModel
 from modcore.scene import SCENE_TOLERANCE, Scene
@@ -142,6 +142,50 @@ def _check_start_in_bounds(
         )
 
 
+def _cost_view(
+    scene: Scene,
+    robot_dynamics: RobotDynamics,
+    obstacle_dynamics: ObstacleDynamics,
+    model: MIQPModel,
+    robot_start: np.ndarray,
+    obstacle_start: np.ndarray,
+) -> CostView | None:
+    """The objective's pieces as built above (:class:`CostView`); None if the path term misses a position."""
+    position = list(robot_dynamics.position_indices)
+    if not set(position) <= set(robot_dynamics.pose_indices):
+        return None
+    w, T, n = scene.weights, scene.horizon, len(scene.obstacles)
+    goal = np.asarray(scene.robot.goal, float)
+    final_position = model.blocks[ROBOT_STATE][T - 1, position]
+    robot_parts = np.concatenate([model.blocks[ROBOT_STEP].reshape(-1), final_position])
+    velocity = model.blocks[OBSTACLE_VELOCITY].reshape(n, (T - 1) * obstacle_dynamics.control_dim)
+    o_position = list(obstacle_dynamics.position_indices)
+    displacement = None
+    a, b = obstacle_dynamics.matrices(scene.tau)
+    b_position = b[o_position]
+    moves_by_velocity = (
+        np.allclose(a[o_position], np.eye(a.shape[0])[o_position])
+        and np.all(np.count_nonzero(b_position, axis=1) == 1)
+        and len(set(np.flatnonzero(b_position.any(axis=0)))) == len(o_position)
+    )
+    if moves_by_velocity and n:
+        gain = float(np.max(np.abs(b_position)))  # o_k - o_0 = gain * sum of k velocities
+        if np.allclose(np.abs(b_position[b_position != 0]), gain):
+            weights = np.array([o.weight for o in scene.obstacles], float)
+            displacement = w.alpha_o * weights * scene.tau / gain**2
+    return CostView(
+        robot_parts=robot_parts,
+        robot_constant=w.alpha_r * w.alpha_re * float(goal @ goal),
+        path_weight=w.alpha_r,
+        goal_weight=w.alpha_r * w.alpha_re,
+        goal=goal,
+        robot_start=np.asarray(robot_start, float)[position],
+        obstacle_parts=velocity,
+        obstacle_start=np.asarray(obstacle_start, float)[:, o_position] if n else np.zeros((0, 2)),
+        displacement_weight=displacement,
+    )
+
+
 def build_model(
     scene: Scene,
     robot_dynamics: RobotDynamics,
@@ -228,6 +272,7 @@ def build_model(
         obstacle_position=obstacle_state[:, :, list(obstacle_dynamics.position_indices)],
         separation=np.array([scene.separation(o) for o in scene.obstacles], float),
         steps=np.arange(T),
+        costs=_cost_view(scene, robot_dynamics, obstacle_dynamics, model, x1, o_start),
     )
     report = encoding.encode(model, context)
     return BuiltModel(model, scene, robot_dynamics, obstacle_dynamics, report, None if cap is None else cap.cap)

@@ -9,6 +9,17 @@ may be *lazy* (a hint that few of its rows will bind: a backend may add them
 on demand, e.g. from a constraint handler, or simply up front; the problem
 is the same either way).
 
+A model may also carry *cuts*: convex rows that every integer-feasible
+point satisfies (with its auxiliary variables chosen well), so that they
+change the relaxation, never the problem.  *Cone rows*
+``sum w x_t^2 <= y z`` (``z`` optional) and *objective rows*
+``sum_j c_j term_j(x) + a'x >= l``, where ``term_j(x) = 0.5 P_jj x_j^2 + q_j x_j``
+is variable ``j``'s own share of the objective, let an encoding say "the
+cost is at least this" (see the ``hull`` encoding).  A backend that declares
+``Capabilities.cuts`` reads them; any other ignores them and solves the same
+problem with a weaker relaxation.  They are not part of feasibility:
+:meth:`MIQPModel.max_violation` does not read them.
+
 Variables are added in named blocks (numpy index arrays of any shape), rows in
 named groups, both vectorised: a row group is a list of ``(coefficient,
 variable index)`` terms broadcast to the same length, so one call adds
@@ -38,6 +49,56 @@ class RowGroup:
     indicator: bool = False
 
 
+def _stack_terms(terms: Iterable[tuple[ArrayLike, np.ndarray]], count: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(coefficient, index)`` terms broadcast to ``count`` rows: arrays ``(count, n_terms)`` of each."""
+    coefs, indices = [], []
+    for c, i in terms:
+        c, i = np.asarray(c, float), np.asarray(i)
+        coefs.append(np.broadcast_to(c.reshape(-1) if c.size > 1 else c.reshape(()), (count,)))
+        indices.append(np.broadcast_to(i.reshape(-1) if i.size > 1 else i.reshape(()), (count,)).astype(np.int64))
+    if not coefs:
+        return np.zeros((count, 0)), np.zeros((count, 0), np.int64)
+    return np.stack(coefs, axis=1), np.stack(indices, axis=1)
+
+
+@dataclass(frozen=True)
+class ConeRows:
+    """Cut rows ``sum_t weight[r, t] * x[square[r, t]]^2 <= x[epigraph[r]] * x[scale[r]]`` (``scale`` -1: times 1)."""
+
+    name: str
+    square: np.ndarray  # (R, t) variable indices
+    weight: np.ndarray  # (R, t) >= 0
+    epigraph: np.ndarray  # (R,)
+    scale: np.ndarray  # (R,), -1 where the row has no scale variable
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest ``lhs - rhs`` over the rows at ``x`` (0 when all hold)."""
+        lhs = np.sum(self.weight * x[self.square] ** 2, axis=1)
+        rhs = x[self.epigraph] * np.where(self.scale >= 0, x[np.maximum(self.scale, 0)], 1.0)
+        return float(np.max(lhs - rhs, initial=0.0))
+
+
+@dataclass(frozen=True)
+class ObjectiveRows:
+    """Cut rows ``sum_t coef[r, t] * term(x, part[r, t]) + (linear @ x)[r] >= lower[r]``.
+
+    ``term(x, j) = 0.5 P_jj x_j^2 + q_j x_j``: the objective's own term of
+    variable ``j`` (which must have no off-diagonal entry in ``P``).
+    """
+
+    name: str
+    part: np.ndarray  # (R, t) variable indices
+    coef: np.ndarray  # (R, t)
+    linear: sp.csr_matrix  # (R, n_variables at the time of adding)
+    lower: np.ndarray  # (R,)
+
+    def violation(self, x: np.ndarray, model: "MIQPModel") -> float:
+        """Largest ``lower - lhs`` over the rows at ``x`` (0 when all hold)."""
+        terms = model.objective_terms(x)
+        lhs = np.sum(self.coef * terms[self.part], axis=1) + self.linear @ x[: self.linear.shape[1]]
+        return float(np.max(self.lower - lhs, initial=0.0))
+
+
 @dataclass
 class MIQPModel:
     """A mixed-binary convex QP in neutral form, built incrementally.
@@ -64,6 +125,8 @@ class MIQPModel:
     _m: int = 0
     _p_terms: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
     _q_terms: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
+    cone_rows: list[ConeRows] = field(default_factory=list)
+    objective_rows: list[ObjectiveRows] = field(default_factory=list)
     _cache: dict[str, object] = field(default_factory=dict, repr=False)
 
     # ---- variables -------------------------------------------------------------
@@ -261,6 +324,77 @@ class MIQPModel:
         """Upper side ``u`` of every row."""
         return self._cached("u", lambda: np.concatenate(self._row_u) if self._row_u else np.zeros(0))
 
+    # ---- cuts ------------------------------------------------------------------
+    def add_cone_rows(
+        self,
+        name: str,
+        squares: Iterable[tuple[ArrayLike, np.ndarray]],
+        epigraph: np.ndarray,
+        scale: np.ndarray | None = None,
+    ) -> ConeRows:
+        """Add cut rows ``sum_t w_t x[i_t]^2 <= x[epigraph] * x[scale]`` (``* 1`` without ``scale``).
+
+        ``squares`` is a list of ``(weight, variable index)`` broadcast to the
+        row count like :meth:`add_rows`' terms; weights must be >= 0 and the
+        epigraph and scale variables must have lower bound >= 0, so that every
+        row is a (rotated) second-order cone: convex.
+        """
+        epigraph = np.asarray(epigraph).reshape(-1).astype(np.int64)
+        count = epigraph.size
+        weight, square = _stack_terms(squares, count)
+        scale_index = np.full(count, -1, np.int64) if scale is None else np.asarray(scale).reshape(count).astype(np.int64)
+        if np.any(weight < 0):
+            raise ValueError(f"cone rows {name!r}: a weight is negative (the row would not be convex)")
+        nonneg = np.concatenate([epigraph, scale_index[scale_index >= 0]])
+        if nonneg.size and np.any(self.lb[nonneg] < 0):
+            raise ValueError(f"cone rows {name!r}: an epigraph or scale variable may be negative")
+        rows = ConeRows(name, square, weight, epigraph, scale_index)
+        self.cone_rows.append(rows)
+        return rows
+
+    def add_objective_rows(
+        self,
+        name: str,
+        parts: Iterable[tuple[ArrayLike, np.ndarray]],
+        terms: Iterable[tuple[ArrayLike, np.ndarray]],
+        lower: ArrayLike,
+    ) -> ObjectiveRows:
+        """Add cut rows ``sum_t c_t term(x, j_t) + sum_t a_t x[i_t] >= lower`` (see :class:`ObjectiveRows`).
+
+        ``parts`` and ``terms`` are ``(coefficient, variable index)`` lists
+        broadcast to the row count, ``parts`` naming variables whose
+        objective term enters the row; the coefficients of ``parts`` must be
+        >= 0 (the row is then convex).
+        """
+        lower = np.atleast_1d(np.asarray(lower, float)).reshape(-1)
+        count = lower.size
+        coef, part = _stack_terms(parts, count)
+        if np.any(coef < 0):
+            raise ValueError(f"objective rows {name!r}: a coefficient of an objective term is negative")
+        values, columns = _stack_terms(terms, count)
+        linear = sp.csr_matrix(
+            (values.reshape(-1), (np.repeat(np.arange(count), values.shape[1]), columns.reshape(-1))), shape=(count, self._n)
+        )
+        rows = ObjectiveRows(name, part, coef, linear, lower)
+        self.objective_rows.append(rows)
+        return rows
+
+    @property
+    def has_cuts(self) -> bool:
+        """True when the model carries cone or objective rows."""
+        return bool(self.cone_rows or self.objective_rows)
+
+    def objective_terms(self, x: np.ndarray) -> np.ndarray:
+        """``0.5 P_jj x_j^2 + q_j x_j`` for every variable ``j``: its own share of the objective."""
+        x = np.asarray(x, float)
+        return 0.5 * self.P.diagonal() * x**2 + self.q * x
+
+    def cut_violation(self, x: np.ndarray) -> float:
+        """Largest violation of any cut at ``x`` (0 when all hold); not part of feasibility."""
+        x = np.asarray(x, float)
+        worst = [rows.violation(x) for rows in self.cone_rows] + [rows.violation(x, self) for rows in self.objective_rows]
+        return max(worst, default=0.0)
+
     # ---- objective -------------------------------------------------------------
     def add_quadratic(self, rows: np.ndarray, cols: np.ndarray, values: ArrayLike) -> None:
         """Add entries to ``P`` (the objective is ``0.5 x'Px``); give both triangles."""
@@ -358,6 +492,8 @@ class MIQPModel:
             "rows": self.n_rows,
             "nonzeros": int(self.A.nnz),
             "quadratic_nonzeros": int(self.P.nnz),
+            **({"cone_rows": sum(len(r.epigraph) for r in self.cone_rows),
+                "objective_rows": sum(len(r.lower) for r in self.objective_rows)} if self.has_cuts else {}),
         }
 
     def _cached(self, key: str, build):  # type: ignore[no-untyped-def]

@@ -287,6 +287,9 @@ class Planner:
                 wall_seconds=time.perf_counter() - start,
                 message=f"backend {backend.name!r} returned {type(outcome).__name__}, not a BackendResult",
             )
+        if built.model.has_cuts and not backend.capabilities.cuts:
+            outcome.details.setdefault("cuts_ignored", "the backend does not read the encoding's cost cuts; "
+                                       "it solved the same problem with a weaker relaxation")
         return outcome
 
     def _verify_into(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:

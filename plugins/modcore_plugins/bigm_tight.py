@@ -104,11 +104,17 @@ def add_side_rows(
     context: CollisionContext,
     reach: SideReach,
     prefix: str,
+    only: np.ndarray | None = None,
 ) -> EncodingReport:
-    """Binaries and rows of the tight big-M form for the pairs and sides ``reach`` allows."""
-    needs = reach.pair_needs_encoding
+    """Binaries and rows of the tight big-M form for the pairs and sides ``reach`` allows.
+
+    ``only`` (``(n, S)`` bool) restricts the rows to those pairs (another
+    form encodes the rest).
+    """
     keep = reach.written  # (n, S, 4) sides to write
-    count = reach.written_count  # sides per pair
+    if only is not None:
+        keep = keep & only[..., None]
+    count = keep.sum(axis=2)  # sides per pair
     with_binary = keep & (count[..., None] > 1)
     rows_before = model.n_rows
     i_idx, s_idx, j_idx = np.nonzero(with_binary)

@@ -53,7 +53,7 @@ class ScipBackend(Backend):
     name = "scip"
     description = "SCIP branch-and-bound through pyscipopt (exact)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
-                                lazy=True)
+                                lazy=True, cuts=True)
     requires_modules = ("pyscipopt",)
     option_defaults = {"parameters": {}, "ipopt_workaround": True, "separable_objective": True, "lazy_rows": True}
     option_help = {
@@ -75,7 +75,8 @@ class ScipBackend(Backend):
         trace = _IncumbentTrace.install(scip, start)
         variables = self._add_variables(scip, model)
         self._add_rows(scip, model, variables)
-        self._add_objective(scip, model, variables)
+        epigraphs = self._add_objective(scip, model, variables)
+        self._add_cuts(scip, model, variables, epigraphs)
         lazy = self._install_lazy_rows(scip, model, variables)
         if options.warm_start is not None:
             self._add_warm_start(scip, model, variables, options.warm_start)
@@ -149,20 +150,25 @@ class ScipBackend(Backend):
             scip.addConsIndicator(ExprCons(Expr(terms), rhs=float(upper)), binvar=binary, activeone=active_one,
                                   name=f"{name}_up")
 
-    def _add_objective(self, scip: Any, model: MIQPModel, variables: list[Any]) -> None:
+    def _add_objective(self, scip: Any, model: MIQPModel, variables: list[Any]) -> dict[int, Any]:
+        """The objective as epigraphs; returns the epigraph variable of each separable squared term."""
         p = model.P.tocoo()
         diagonal = p.row == p.col
         off_diagonal = ~diagonal & (p.data != 0)
         if not self.options["separable_objective"]:
-            diagonal = np.zeros_like(diagonal)
-            off_diagonal = p.data != 0
+            # Variables whose term an objective row reads keep their own epigraph.
+            named = {int(j) for rows in model.objective_rows for j in np.unique(rows.part)}
+            diagonal = diagonal & np.isin(p.row, list(named))
+            off_diagonal = (p.data != 0) & ~diagonal
         weights: dict[int, float] = {}
         for j, v in zip(p.row[diagonal], p.data[diagonal]):
             weights[int(j)] = weights.get(int(j), 0.0) + 0.5 * float(v)
+        epigraphs: dict[int, Any] = {}
         for j, w in weights.items():
             if w > 0:
                 t = scip.addVar(name=f"sq{j}", lb=0.0, ub=None, obj=1.0)
                 scip.addCons(t >= w * variables[j] * variables[j], name=f"sq{j}")
+                epigraphs[j] = t
         if off_diagonal.any():
             z = scip.addVar(name="quad", lb=0.0, ub=None, obj=1.0)
             expr = pyscipopt_quicksum(
@@ -172,6 +178,34 @@ class ScipBackend(Backend):
             scip.addCons(z >= expr, name="quad")
         if model.constant:
             scip.addObjoffset(model.constant)
+        return epigraphs
+
+    def _add_cuts(self, scip: Any, model: MIQPModel, variables: list[Any], epigraphs: dict[int, Any]) -> None:
+        """Cone rows as nonlinear constraints, objective rows as linear rows on the epigraph variables."""
+        from pyscipopt import quicksum
+
+        for rows in model.cone_rows:
+            for r in range(len(rows.epigraph)):
+                lhs = quicksum(float(w) * variables[int(j)] * variables[int(j)]
+                               for w, j in zip(rows.weight[r], rows.square[r]) if w > 0)
+                rhs = variables[int(rows.epigraph[r])]
+                if rows.scale[r] >= 0:
+                    rhs = rhs * variables[int(rows.scale[r])]
+                scip.addCons(lhs <= rhs, name=f"{rows.name}_{r}")
+        q = model.q
+        for rows in model.objective_rows:
+            linear = rows.linear.tocsr()
+            for r in range(len(rows.lower)):
+                expr = quicksum(float(v) * variables[int(c)]
+                                for c, v in zip(linear.indices[linear.indptr[r]:linear.indptr[r + 1]],
+                                                linear.data[linear.indptr[r]:linear.indptr[r + 1]]))
+                for c, j in zip(rows.coef[r], rows.part[r]):
+                    if c == 0:
+                        continue
+                    j = int(j)
+                    term = (epigraphs[j] if j in epigraphs else 0.0) + float(q[j]) * variables[j]
+                    expr = expr + float(c) * term
+                scip.addCons(expr >= float(rows.lower[r]), name=f"{rows.name}_{r}")
 
     def _add_warm_start(self, scip: Any, model: MIQPModel, variables: list[Any], x0: np.ndarray) -> None:
         x0 = np.asarray(x0, float)

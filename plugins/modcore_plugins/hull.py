@@ -1,0 +1,209 @@
+"""Disjunctive-hull collision encoding that carries the cost (``hull``).
+
+For a pair (obstacle ``i``, step ``k``) write the robot's position as
+``p_k = f_k + d`` (``f_k``: where the cheapest path through ``p_k`` would
+put it with no obstacle) and the obstacle's as ``o_k = o_0 + e``.  The side
+``j`` (normal ``n_j``) holds when ``n_j . (d - e) >= g_j`` with
+``g_j = R - n_j . (f_k - o_0)``.  The hull gives each side its own copy
+``d_j, e_j`` of both, scaled by its binary ``z_j``:
+
+    d = sum_j d_j,  e = sum_j e_j,  sum_j z_j = 1,
+    n_j . (d_j - e_j) >= g_j z_j,   d_j in z_j [d_lo, d_hi],  e_j in z_j [e_lo, e_hi]
+
+(an exact encoding of the disjunction on its own), and the cost of each
+copy through its perspective, as cuts (:mod:`modcore.model`):
+
+    |d_j|^2 <= rho_j z_j,   |e_j|^2 <= sigma_j z_j,
+    robot cost     >= J_free + q_k sum_j rho_j
+    obstacle i cost >= c_i / k   sum_j sigma_j
+
+The robot bound is the cheapest path through ``p_k``, ``q_k |p_k - f_k|^2``
+above the free path (start to ``p_k`` in ``k`` steps, then on to the goal
+term; bounds dropped, so it is a valid lower bound); the obstacle bound is
+Cauchy-Schwarz on its velocities, ``w_i alpha_o |o_k - o_0|^2 / (k tau)``.
+In the relaxation a robot that crosses an obstacle with fractional ``z``
+now pays ``sum_j z_j`` of each side's cheapest split of ``g_j`` between
+deviating and pushing: for one pair alone the relaxation is exact.
+
+The hull goes where the free path meets the obstacle at rest (every
+``g_j > 0``; option ``pairs = "all"``: every pair that needs encoding);
+other pairs get ``bigm-tight``'s rows.  Only a backend with
+``Capabilities.cuts`` (SCIP) reads the cost cuts; any other solves the same
+problem on the linear hull alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from modcore.encoding import CollisionContext, CollisionEncoding, CostView, EncodingReport
+from modcore.errors import ConfigError
+from modcore.model import MIQPModel
+from modcore.plugin import hookimpl
+from modcore_plugins.bigm_tight import SIDES, SideReach, add_side_rows, side_reach
+
+PAIRS = ("colliding", "all")
+
+
+def path_bound(costs: CostView, horizon: int, step: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(q_k, f_k, J_free)``: robot cost ``>= J_free + q_k |p_k - f_k|^2`` at step ``k`` (0-based, >= 1).
+
+    The path from the start to ``p_k`` in ``k`` steps costs at least
+    ``|p_k - p_0|^2 / k``; from ``p_k`` on, ``T - 1 - k`` steps and the goal
+    term at least ``b |p_k - goal|^2`` with ``b = beta / (1 + beta (T-1-k))``,
+    ``beta = goal_weight / path_weight``.  Their sum is a quadratic in ``p_k``.
+    """
+    step = np.asarray(step, float)
+    a = 1.0 / step
+    if costs.path_weight <= 0:
+        return np.zeros_like(step), np.broadcast_to(costs.robot_start, step.shape + (2,)).copy(), 0.0
+    beta = costs.goal_weight / costs.path_weight
+    b = beta / (1.0 + beta * (horizon - 1 - step))
+    q = costs.path_weight * (a + b)
+    f = (a[:, None] * costs.robot_start + b[:, None] * costs.goal) / (a + b)[:, None]
+    gap = costs.goal - costs.robot_start
+    free = costs.path_weight * (a * b / (a + b)) * float(gap @ gap)  # the same for every k
+    return q, f, float(free[0]) if free.size else 0.0
+
+
+class HullEncoding(CollisionEncoding):
+    """Per-side copies of robot and obstacle offsets with their perspective costs as cuts; bigm-tight elsewhere."""
+
+    name = "hull"
+    description = ("disjunctive hull per obstacle and step with perspective cost cuts (a crossing robot pays for "
+                   "deviating or pushing); bigm-tight where the free path is clear")
+    option_defaults = {"pairs": "colliding"}
+    option_help = {
+        "pairs": "'colliding': hull where the free path meets the obstacle at rest, bigm-tight elsewhere; "
+                 "'all': hull for every pair that needs encoding",
+    }
+
+    def __init__(self, **options: object) -> None:
+        super().__init__(**options)
+        if self.options["pairs"] not in PAIRS:
+            raise ConfigError(f"encoding 'hull': option 'pairs' = {self.options['pairs']!r}; "
+                              f"choose one of {', '.join(PAIRS)}")
+
+    def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        if context.n_obstacles == 0 or len(context.steps) == 0:
+            return EncodingReport(0, 0, {"pairs": 0})
+        costs = context.costs
+        if costs is None or costs.displacement_weight is None:
+            raise ConfigError("encoding 'hull' needs the objective's layout (CollisionContext.costs) with obstacles "
+                              "that move by their velocities; this model's builder gives none")
+        reach = side_reach(model, context)
+        T = context.scene.horizon
+        steps = reach.steps
+        q, f, free = path_bound(costs, T, np.maximum(steps, 1))
+        # g_j = R - n_j . (f_k - o_0) for every obstacle, step and side.
+        offset = f[None, :, :] - costs.obstacle_start[:, None, :]  # (n, S, 2)
+        normal_offset = np.stack([offset[..., 0], -offset[..., 0], offset[..., 1], -offset[..., 1]], axis=-1)
+        g = reach.separation - normal_offset
+        choices = reach.written & (reach.written_count[..., None] > 1)
+        hull_pairs = choices.any(axis=2) & (steps[None, :] >= 1)
+        if self.options["pairs"] == "colliding":
+            hull_pairs &= np.all(g > 0, axis=2)
+        rows_before = model.n_rows
+        tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
+        binaries = add_hull_rows(model, context, reach, hull_pairs, g, q, f, free)
+        return EncodingReport(
+            tight.binaries + binaries,
+            model.n_rows - rows_before,
+            {
+                **reach.pair_counts(),
+                "pairs_hull": int(hull_pairs.sum()),
+                "cone_rows": sum(len(r.epigraph) for r in model.cone_rows),
+                "free_path_bound": free,
+            },
+        )
+
+
+def add_hull_rows(
+    model: MIQPModel,
+    context: CollisionContext,
+    reach: SideReach,
+    pairs: np.ndarray,
+    g: np.ndarray,
+    q: np.ndarray,
+    f: np.ndarray,
+    free: float,
+) -> int:
+    """The hull's variables, rows and cuts for the ``(n, S)`` mask ``pairs``; returns the binaries added."""
+    costs = context.costs
+    assert costs is not None and costs.displacement_weight is not None
+    pi, ps = np.nonzero(pairs)
+    if pi.size == 0:
+        return 0
+    sides = reach.written[pi, ps]  # (P, 4)
+    ep, ej = np.nonzero(sides)  # entries: pair ep, side ej
+    E = ep.size
+    lb, ub = model.lb, model.ub
+    robot = context.robot_position[reach.steps[ps]]  # (P, 2)
+    obstacle = context.obstacle_position[pi, reach.steps[ps]]  # (P, 2)
+    centre = f[ps]  # (P, 2)
+    rest = costs.obstacle_start[pi]  # (P, 2)
+    d_lo, d_hi = lb[robot] - centre, ub[robot] - centre
+    e_lo, e_hi = lb[obstacle] - rest, ub[obstacle] - rest
+
+    z = model.add_variables("hull_side", E, binary=True)
+    d = model.add_variables("hull_robot_copy", (E, 2), np.minimum(d_lo[ep], 0), np.maximum(d_hi[ep], 0))
+    e = model.add_variables("hull_obstacle_copy", (E, 2), np.minimum(e_lo[ep], 0), np.maximum(e_hi[ep], 0))
+    d_reach = np.sum(np.maximum(d_lo**2, d_hi**2), axis=1)
+    e_reach = np.sum(np.maximum(e_lo**2, e_hi**2), axis=1)
+    rho = model.add_variables("hull_robot_cost", E, 0.0, d_reach[ep])
+    sigma = model.add_variables("hull_obstacle_cost", E, 0.0, e_reach[ep])
+
+    # Copies sum to the offsets: p_k - sum_j d_j = f_k, o_k - sum_j e_j = o_0.
+    slot = np.full((pi.size, 4), -1, np.int64)
+    slot[ep, ej] = np.arange(E)
+    present = (slot >= 0).astype(float)
+    for axis in (0, 1):
+        model.add_rows(f"hull_robot_sum_{'xy'[axis]}", [(1.0, robot[:, axis])]
+                       + [(-present[:, j], d[np.maximum(slot[:, j], 0), axis]) for j in range(4)],
+                       centre[:, axis], centre[:, axis])
+        model.add_rows(f"hull_obstacle_sum_{'xy'[axis]}", [(1.0, obstacle[:, axis])]
+                       + [(-present[:, j], e[np.maximum(slot[:, j], 0), axis]) for j in range(4)],
+                       rest[:, axis], rest[:, axis])
+    model.add_rows("hull_one_side", [(present[:, j], z[np.maximum(slot[:, j], 0)]) for j in range(4)], 1.0, 1.0)
+
+    # Side j of its copy: sign (d_j - e_j)[axis] >= g_j z_j.
+    axis = np.array([a for a, _ in SIDES])[ej]
+    sign = np.array([s for _, s in SIDES])[ej]
+    model.add_rows("hull_separation", [(sign, d[np.arange(E), axis]), (-sign, e[np.arange(E), axis]),
+                                       (-g[pi[ep], ps[ep], ej], z)], lower=0.0)
+    # Copies vanish with their binary: lo z <= copy <= hi z.
+    for label, copy, lo, hi in (("robot", d, d_lo, d_hi), ("obstacle", e, e_lo, e_hi)):
+        model.add_rows(f"hull_{label}_copy_low", [(1.0, copy), (-lo[ep], z[:, None])], lower=0.0)
+        model.add_rows(f"hull_{label}_copy_high", [(1.0, copy), (-hi[ep], z[:, None])], upper=0.0)
+
+    # Cost cuts: perspective of each copy, then the robot and the obstacle pay at least their sums.
+    model.add_cone_rows("hull_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, z)
+    movable = e_reach[ep] > 0
+    if movable.any():
+        model.add_cone_rows("hull_obstacle_perspective", [(1.0, e[movable, 0]), (1.0, e[movable, 1])],
+                            sigma[movable], z[movable])
+    rho_slot = np.where(slot >= 0, rho[np.maximum(slot, 0)], 0)
+    sigma_slot = np.where(slot >= 0, sigma[np.maximum(slot, 0)], 0)
+    robot_parts = costs.robot_parts
+    model.add_objective_rows(
+        "hull_robot_cost",
+        [(1.0, robot_parts[t]) for t in range(robot_parts.size)],
+        [(-q[ps] * present[:, j], rho_slot[:, j]) for j in range(4)],
+        lower=np.full(pi.size, free - costs.robot_constant),
+    )
+    steps = np.maximum(reach.steps[ps], 1).astype(float)
+    rate = costs.displacement_weight[pi] / steps
+    parts = costs.obstacle_parts[pi]  # (P, m)
+    model.add_objective_rows(
+        "hull_obstacle_cost",
+        [(1.0, parts[:, t]) for t in range(parts.shape[1])],
+        [(-rate * present[:, j], sigma_slot[:, j]) for j in range(4)],
+        lower=np.zeros(pi.size),
+    )
+    return int(E)
+
+
+@hookimpl
+def modcore_register_encodings(registry) -> None:  # type: ignore[no-untyped-def]
+    """Register the hull encoding."""
+    registry.add_encoding(HullEncoding)
