@@ -39,6 +39,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import statistics
 import subprocess
 import sys
@@ -57,6 +58,9 @@ DEFAULT_SCENES = (
 COMMON: dict[str, Any] = {"backend": "scip", "encoding": "bigm", "slicing": "uniform", "slices": 1, "threads": 1}
 """Every run's config starts from this; a configuration overrides keys of it."""
 
+NO_NLP_HEURISTICS = {"heuristics/subnlp/freq": -1, "heuristics/nlpdiving/freq": -1}
+"""SCIP's NLP heuristics (Ipopt on the epigraph and cone rows) switched off."""
+
 CONFIGS: dict[str, dict[str, Any]] = {
     "bigm": {"encoding": "bigm"},
     "bigm-tight": {"encoding": "bigm-tight"},
@@ -72,6 +76,13 @@ CONFIGS: dict[str, dict[str, Any]] = {
                         "slicing_options": {"incumbent": "both"}},
     "warmstart+lazy": {"encoding": "lazy", "encoding_options": {"base": "bigm-tight"}, "slicing": "warmstart",
                        "slices": 2},
+    "hull": {"encoding": "hull"},
+    "hull-all": {"encoding": "hull", "encoding_options": {"pairs": "all"}},
+    "warmstart+hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2},
+    "bigm-nonlp": {"encoding": "bigm", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
+    "hull-nonlp": {"encoding": "hull", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
+    "warmstart+hull-nonlp": {"encoding": "hull", "slicing": "warmstart", "slices": 2,
+                             "backend_options": {"parameters": NO_NLP_HEURISTICS}},
 }
 """The exact configurations compared (one line each); ``bigm`` is the reference of the ratios."""
 
@@ -98,10 +109,15 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _toml_key(key: str) -> str:
+    """A TOML key: bare when it can be, else quoted (SCIP parameters hold '/')."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
 
 
 def config_toml(settings: Mapping[str, Any]) -> str:
@@ -109,7 +125,7 @@ def config_toml(settings: Mapping[str, Any]) -> str:
     lines = [f"{k} = {_toml_value(v)}" for k, v in settings.items() if not isinstance(v, Mapping)]
     for table, content in settings.items():
         if isinstance(content, Mapping):
-            lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in content.items()]
+            lines += ["", f"[{table}]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in content.items()]
     return "\n".join(lines) + "\n"
 
 
