@@ -32,6 +32,9 @@ class CostView:
 
     ``displacement_weight`` is None when the obstacle dynamics do not move
     the position by a fixed multiple of a velocity (no such bound is known).
+    ``robot_step_bound`` (2,) and ``obstacle_step_bound`` (n, 2) bound how far
+    the robot and each obstacle can move along x and y in one step (inf when
+    unbounded).
     """
 
     robot_parts: np.ndarray
@@ -43,6 +46,8 @@ class CostView:
     obstacle_parts: np.ndarray  # (n, m)
     obstacle_start: np.ndarray  # (n, 2)
     displacement_weight: np.ndarray | None  # (n,)
+    robot_step_bound: np.ndarray | None = None  # (2,)
+    obstacle_step_bound: np.ndarray | None = None  # (n, 2)
 
 
 @dataclass(frozen=True)

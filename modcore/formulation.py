@@ -142,6 +142,19 @@ def _check_start_in_bounds(
         )
 
 
+def _step_bound(dynamics: LinearDynamics, tau: float, state: np.ndarray, control: np.ndarray,
+                model: MIQPModel) -> np.ndarray:
+    """``max |x_{k+1} - x_k|`` per step and component from the model's bounds, shape ``(..., T-1, nx)``.
+
+    ``x_{k+1} - x_k = (A - I) x_k + B u_k``, by interval arithmetic (``0 * inf = 0``).
+    """
+    a, b = dynamics.matrices(tau)
+    lb, ub = model.lb, model.ub
+    x_abs = np.maximum(np.abs(lb[state[..., :-1, :]]), np.abs(ub[state[..., :-1, :]]))
+    u_abs = np.maximum(np.abs(lb[control]), np.abs(ub[control]))
+    return _safe_dot(np.abs(a - np.eye(a.shape[0])), x_abs) + _safe_dot(np.abs(b), u_abs)
+
+
 def _cost_view(
     scene: Scene,
     robot_dynamics: RobotDynamics,
@@ -174,6 +187,11 @@ def _cost_view(
             weights = np.array([o.weight for o in scene.obstacles], float)
             displacement = w.alpha_o * weights * scene.tau / gain**2
     return CostView(
+        robot_step_bound=_step_bound(robot_dynamics, scene.tau, model.blocks[ROBOT_STATE], model.blocks[ROBOT_CONTROL],
+                                     model)[..., position].max(axis=0),
+        obstacle_step_bound=_step_bound(obstacle_dynamics, scene.tau, model.blocks[OBSTACLE_STATE],
+                                        model.blocks[OBSTACLE_VELOCITY], model)[..., o_position].max(axis=-2)
+        if n else np.zeros((0, 2)),
         robot_parts=robot_parts,
         robot_constant=w.alpha_r * w.alpha_re * float(goal @ goal),
         path_weight=w.alpha_r,

@@ -151,3 +151,15 @@ def test_backend_without_cuts_solves_the_same_problem_and_says_so() -> None:
     assert result.status.value == "optimal" and result.verification["ok"]
     assert result.objective == pytest.approx(reference.objective, rel=REL)
     assert "cuts_ignored" in result.extra["backend"]
+
+
+def test_no_jump_rows_keep_the_optimum_where_steps_are_short() -> None:
+    """corridor_small: steps shorter than 2R, so opposite faces at consecutive steps are forbidden; J* stays."""
+    reference = reference_problem("corridor_small")
+    built = _planner("hull", pairs="all").build(reference.scene)
+    assert built.encoding_report.details["no_jump_rows"] > 0
+    result = _planner("hull", pairs="all").solve(reference.scene)
+    assert result.status.value == "optimal" and result.verification["ok"]
+    assert result.objective == pytest.approx(reference.objective, rel=REL)
+    off = _planner("hull", pairs="all", no_jump=False).build(reference.scene)
+    assert off.encoding_report.details["no_jump_rows"] == 0

@@ -72,10 +72,11 @@ class HullEncoding(CollisionEncoding):
     name = "hull"
     description = ("disjunctive hull per obstacle and step with perspective cost cuts (a crossing robot pays for "
                    "deviating or pushing); bigm-tight where the free path is clear")
-    option_defaults = {"pairs": "colliding"}
+    option_defaults = {"pairs": "colliding", "no_jump": True}
     option_help = {
         "pairs": "'colliding': hull where the free path meets the obstacle at rest, bigm-tight elsewhere; "
                  "'all': hull for every pair that needs encoding",
+        "no_jump": "forbid opposite sides at consecutive steps where neither can move far enough to swap them",
     }
 
     def __init__(self, **options: object) -> None:
@@ -105,13 +106,15 @@ class HullEncoding(CollisionEncoding):
             hull_pairs &= np.all(g > 0, axis=2)
         rows_before = model.n_rows
         tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
-        binaries = add_hull_rows(model, context, reach, hull_pairs, g, q, f, free)
+        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, g, q, f, free)
+        jumps = add_no_jump_rows(model, context, reach, side_binary) if self.options["no_jump"] else 0
         return EncodingReport(
             tight.binaries + binaries,
             model.n_rows - rows_before,
             {
                 **reach.pair_counts(),
                 "pairs_hull": int(hull_pairs.sum()),
+                "no_jump_rows": jumps,
                 "cone_rows": sum(len(r.epigraph) for r in model.cone_rows),
                 "free_path_bound": free,
             },
@@ -127,13 +130,18 @@ def add_hull_rows(
     q: np.ndarray,
     f: np.ndarray,
     free: float,
-) -> int:
-    """The hull's variables, rows and cuts for the ``(n, S)`` mask ``pairs``; returns the binaries added."""
+) -> tuple[int, np.ndarray]:
+    """The hull's variables, rows and cuts for the ``(n, S)`` mask ``pairs``.
+
+    Returns the binaries added and, shape ``(n, S, 4)``, each side's binary
+    (``z = 1``: the side holds) or -1.
+    """
     costs = context.costs
     assert costs is not None and costs.displacement_weight is not None
     pi, ps = np.nonzero(pairs)
+    side_binary = np.full(reach.s_min.shape, -1, np.int64)
     if pi.size == 0:
-        return 0
+        return 0, side_binary
     sides = reach.written[pi, ps]  # (P, 4)
     ep, ej = np.nonzero(sides)  # entries: pair ep, side ej
     E = ep.size
@@ -146,6 +154,7 @@ def add_hull_rows(
     e_lo, e_hi = lb[obstacle] - rest, ub[obstacle] - rest
 
     z = model.add_variables("hull_side", E, binary=True)
+    side_binary[pi[ep], ps[ep], ej] = z
     d = model.add_variables("hull_robot_copy", (E, 2), np.minimum(d_lo[ep], 0), np.maximum(d_hi[ep], 0))
     e = model.add_variables("hull_obstacle_copy", (E, 2), np.minimum(e_lo[ep], 0), np.maximum(e_hi[ep], 0))
     d_reach = np.sum(np.maximum(d_lo**2, d_hi**2), axis=1)
@@ -200,7 +209,42 @@ def add_hull_rows(
         [(-rate * present[:, j], sigma_slot[:, j]) for j in range(4)],
         lower=np.zeros(pi.size),
     )
-    return int(E)
+    return int(E), side_binary
+
+
+OPPOSITE = ((0, 1), (1, 0), (2, 3), (3, 2))
+"""(side at step k, side at step k+1) pairs on opposite faces: right/left, left/right, above/below, below/above."""
+
+
+def add_no_jump_rows(model: MIQPModel, context: CollisionContext, reach: SideReach, side_binary: np.ndarray) -> int:
+    """``z_a(k) + z_b(k+1) <= 1`` for opposite sides ``a, b`` that one step cannot swap; returns the rows added.
+
+    Going from one face of obstacle ``i`` to the opposite one between two
+    steps moves the robot, relative to the obstacle, by at least ``2 R``
+    along that axis; where the robot's and the obstacle's largest steps along
+    it add up to less, no solution does it.  With the hull's ``z = 1 -> side
+    holds`` the row is valid; in the relaxation it makes the weight that
+    ends on the far face pass through the two others, which cost.
+    """
+    costs = context.costs
+    if costs is None or costs.robot_step_bound is None or costs.obstacle_step_bound is None:
+        return 0
+    steps = reach.steps
+    consecutive = np.flatnonzero(np.diff(steps) == 1)  # positions s with steps[s+1] = steps[s] + 1
+    if consecutive.size == 0:
+        return 0
+    reach_per_axis = costs.robot_step_bound[None, :] + costs.obstacle_step_bound  # (n, 2)
+    total = 0
+    for a, b in OPPOSITE:
+        axis = SIDES[a][0]
+        blocked = reach_per_axis[:, axis] < 2.0 * context.separation - 1e-9  # (n,)
+        first = side_binary[:, consecutive, a]
+        second = side_binary[:, consecutive + 1, b]
+        i, s = np.nonzero((first >= 0) & (second >= 0) & blocked[:, None])
+        if i.size:
+            model.add_rows(f"hull_no_jump_{a}{b}", [(1.0, first[i, s]), (1.0, second[i, s])], upper=1.0)
+            total += int(i.size)
+    return total
 
 
 @hookimpl
