@@ -79,6 +79,8 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "hull": {"encoding": "hull"},
     "hull-all": {"encoding": "hull", "encoding_options": {"pairs": "all"}},
     "warmstart+hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2},
+    "warmstart+tight>hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2,
+                             "slicing_options": {"incumbent_encoding": "bigm-tight"}},
     "bigm-nonlp": {"encoding": "bigm", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
     "hull-nonlp": {"encoding": "hull", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
     "warmstart+hull-nonlp": {"encoding": "hull", "slicing": "warmstart", "slices": 2,

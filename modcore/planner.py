@@ -47,6 +47,7 @@ class Planner:
         self.strategy: SlicingStrategy = self._make("slicing", self.config.slicing, self.config.slicing_options)
         self.obstacle_dynamics = self._dynamics(OBSTACLE_MODEL, ObstacleDynamics)
         self._other_backends: dict[str, Backend] = {}
+        self._other_encodings: dict[str, CollisionEncoding] = {}
         self.polisher: Backend | None = (
             self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
         )
@@ -133,6 +134,7 @@ class Planner:
         stop_at_objective: float | None = None,
         backend: str | None = None,
         probe: bool | None = None,
+        encoding: str | None = None,
     ) -> Result:
         """Solve ``scene`` exactly (no slicing) with the configured backend and encoding.
 
@@ -144,13 +146,16 @@ class Planner:
         incumbent); its options are the config's only if it is the configured one.
         ``probe`` (default: the config's ``probe``): with a cap, first fix the
         binaries the capped relaxation rules out (:mod:`modcore.probing`).
+        ``encoding`` names another encoding for this solve (options: the
+        config's only if it is the configured one).
         """
         dynamics = self.robot_dynamics(scene)
         solver_backend = self._backend_named(backend)
+        solver_encoding = self._encoding_named(encoding)
         caps = [c for c in (objective_cap, self.config.objective_cap) if c is not None]
         cap = min(caps) if caps else None
         build_start = time.perf_counter()
-        built = build_model(scene, dynamics, self.obstacle_dynamics, self.encoding, cap)
+        built = build_model(scene, dynamics, self.obstacle_dynamics, solver_encoding, cap)
         build_seconds = time.perf_counter() - build_start
         limit = time_limit if time_limit is not None else self.config.time_limit
         probe_record = None
@@ -171,7 +176,7 @@ class Planner:
             x0, start_record = self._warm_start(built, warm_start, options, solver_backend)
             left = None if limit is None else max(0.1, limit - start_record["seconds"])
             options = dataclasses.replace(options, warm_start=x0, time_limit=left)
-        check_capabilities(solver_backend, built.model, options, self.encoding.requires)
+        check_capabilities(solver_backend, built.model, options, solver_encoding.requires)
         backend_result = self._call_backend(built, options, solver_backend)
         polish_record = None
         if self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None:
@@ -180,7 +185,7 @@ class Planner:
             scene=scene.name,
             status=backend_result.status,
             backend=solver_backend.name,
-            encoding=self.encoding.name,
+            encoding=solver_encoding.name,
             slicing={},
             tau=scene.tau,
             solve_seconds=backend_result.wall_seconds,
@@ -226,6 +231,14 @@ class Planner:
         qp_backend = self.polisher or self._backend_named(self.config.polish_backend, self.config.polish_options)
         model, report = probe_binaries(built.model, cap, qp_backend, budget)
         return dataclasses.replace(built, model=model), report.as_dict()
+
+    def _encoding_named(self, name: str | None) -> CollisionEncoding:
+        """The configured encoding, or another one by name (made once, with its defaults)."""
+        if name is None or name == self.encoding.name:
+            return self.encoding
+        if name not in self._other_encodings:
+            self._other_encodings[name] = self._make("encoding", name, {})
+        return self._other_encodings[name]
 
     def _backend_named(self, name: str | None, options: Any = None) -> Backend:
         """The configured backend, or another one by name (made once, with ``options`` or the defaults)."""

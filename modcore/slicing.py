@@ -35,6 +35,7 @@ class WindowSolver(Protocol):
         stop_at_objective: float | None = None,
         backend: str | None = None,
         probe: bool | None = None,
+        encoding: str | None = None,
     ) -> Result:
         """Solve ``scene`` unsliced with the configured backend and encoding; verified.
 
@@ -45,6 +46,7 @@ class WindowSolver(Protocol):
         plugin for this one solve (e.g. ``cpsat`` for a fast incumbent).
         ``probe``: with a cap, fix first the binaries the capped relaxation
         rules out (:mod:`modcore.probing`); None: as configured.
+        ``encoding``: another encoding plugin for this one solve.
         """
 
     @property

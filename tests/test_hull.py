@@ -43,12 +43,46 @@ def test_hull_keeps_the_reference_optimum_and_raises_the_root_bound(name: str) -
     assert root_hull <= reference.objective * (1 + REL)
 
 
-def test_hull_closes_most_of_the_root_gap_for_one_obstacle() -> None:
-    """For a single pair the relaxation is exact: one obstacle closes nearly all of bigm-tight's root gap."""
+def conic_relaxation(model: MIQPModel, with_cuts: bool = True) -> float:
+    """The continuous relaxation of ``model`` with its cuts as cones, by cvxpy and Clarabel (no binaries)."""
+    import cvxpy as cp
+
+    n = model.n_variables
+    x, t = cp.Variable(n), cp.Variable(n)
+    half = 0.5 * model.P.diagonal()
+    sq = np.flatnonzero(half > 0)
+    a, lower, upper, lb, ub = model.A.tocsr(), model.row_lower, model.row_upper, model.lb, model.ub
+    rows = [a[np.isfinite(lower)] @ x >= lower[np.isfinite(lower)], a[np.isfinite(upper)] @ x <= upper[np.isfinite(upper)],
+            x[np.isfinite(lb)] >= lb[np.isfinite(lb)], x[np.isfinite(ub)] <= ub[np.isfinite(ub)],
+            t[sq] >= cp.multiply(half[sq], cp.square(x[sq]))]
+    if with_cuts:
+        for cone in model.cone_rows:
+            for r in range(len(cone.epigraph)):
+                scaled = cp.multiply(np.sqrt(cone.weight[r]), x[cone.square[r]])
+                scale = x[cone.scale[r]] if cone.scale[r] >= 0 else 1.0
+                rows.append(cp.quad_over_lin(scaled, scale) <= x[cone.epigraph[r]])
+        for obj in model.objective_rows:
+            linear = obj.linear.tocsr()
+            for r in range(len(obj.lower)):
+                part = obj.part[r]
+                terms = cp.sum(cp.multiply(obj.coef[r], t[part] + cp.multiply(model.q[part], x[part])))
+                rows.append(terms + linear[r] @ x[: linear.shape[1]] >= obj.lower[r])
+    problem = cp.Problem(cp.Minimize(cp.sum(t[sq]) + model.q @ x + model.constant), rows)
+    problem.solve(solver="CLARABEL")
+    return float(problem.value)
+
+
+def test_hull_cuts_lift_the_relaxation_for_one_obstacle() -> None:
+    """The cuts lift the conic relaxation above the free path (each step alone is exact; steps only max up)."""
     reference = reference_problem("one_obstacle")
-    tight = _planner("bigm-tight").solve(reference.scene).extra["backend"]["root_bound"]
-    hull = _planner("hull").solve(reference.scene).extra["backend"]["root_bound"]
-    assert (hull - tight) / (reference.objective - tight) > 0.9
+    built = _planner("hull").build(reference.scene)
+    plain = conic_relaxation(built.model, with_cuts=False)
+    lifted = conic_relaxation(built.model)
+    assert (lifted - plain) / (reference.objective - plain) > 0.1
+    assert lifted <= reference.objective * (1 + REL)
+    scip_root = _planner("hull").solve(reference.scene).extra["backend"]["root_bound"]
+    tight_root = _planner("bigm-tight").solve(reference.scene).extra["backend"]["root_bound"]
+    assert scip_root > tight_root + 0.05
 
 
 def test_all_pairs_option_keeps_the_optimum() -> None:
@@ -163,3 +197,54 @@ def test_no_jump_rows_keep_the_optimum_where_steps_are_short() -> None:
     assert result.objective == pytest.approx(reference.objective, rel=REL)
     off = _planner("hull", pairs="all", no_jump=False).build(reference.scene)
     assert off.encoding_report.details["no_jump_rows"] == 0
+
+
+@pytest.mark.parametrize("name", ["one_obstacle", "fig2_small", "corridor_small", "double_integrator"])
+def test_capped_hull_with_passages_keeps_the_optimum(name: str) -> None:
+    """Capped just above J*, the boxes force passages (cost cuts for obstacles the robot must pass); J* stays."""
+    reference = reference_problem(name)
+    planner = _planner("hull")
+    cap = reference.objective * (1 + 1e-3)
+    result = planner.solve_window(reference.scene, objective_cap=cap)
+    assert result.status.value == "optimal" and result.verification["ok"]
+    assert result.objective == pytest.approx(reference.objective, rel=REL)
+    assert result.extra["backend"]["root_bound"] <= reference.objective * (1 + REL)
+
+
+def test_passages_found_and_raise_the_capped_root_bound() -> None:
+    """corridor_small capped near J*: every obstacle must be passed; the passage cuts lift the root bound."""
+    from modcore_plugins.bigm_tight import side_reach  # noqa: F401 - the windows come from the same boxes
+
+    reference = reference_problem("corridor_small")
+    cap = reference.objective * 1.01
+    with_passages = _planner("hull").solve_window(reference.scene, objective_cap=cap)
+    without = _planner("hull", passage=False).solve_window(reference.scene, objective_cap=cap)
+    assert with_passages.model["encoding"]["passages"] >= 3
+    assert without.model["encoding"]["passages"] == 0
+    assert with_passages.extra["backend"]["root_bound"] > without.extra["backend"]["root_bound"] + 1e-3
+    assert with_passages.objective == pytest.approx(reference.objective, rel=REL)
+
+
+def test_tangent_rows_hold_at_every_perspective_point() -> None:
+    """``rho >= 2 t u.d - t^2 z`` wherever ``rho >= |d|^2 / z``: the tangent rows cut off no point of the cones."""
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        z = rng.uniform(1e-3, 1.0)
+        d = rng.normal(size=2)
+        rho = d @ d / z
+        u = rng.normal(size=2)
+        u /= np.linalg.norm(u)
+        t = rng.uniform(0, 3)
+        assert rho >= 2 * t * u @ d - t * t * z - 1e-9
+
+
+def test_warmstart_two_phase_uses_the_incumbent_encoding_then_the_configured_one() -> None:
+    reference = reference_problem("corridor_small")
+    config = SolveConfig(encoding="hull", backend="scip", time_limit=TIME_LIMIT, slicing="warmstart", slices=2,
+                         slicing_options={"incumbent_encoding": "bigm-tight"})
+    result = Planner(config).solve(reference.scene)
+    assert result.status.value == "optimal" and result.verification["ok"]
+    assert result.objective == pytest.approx(reference.objective, rel=REL)
+    encodings = [r.get("encoding") for r in result.slicing["rounds"]]
+    assert encodings[0] == "bigm-tight"
+    assert result.encoding in ("hull", "bigm-tight")

@@ -23,13 +23,27 @@ term; bounds dropped, so it is a valid lower bound); the obstacle bound is
 Cauchy-Schwarz on its velocities, ``w_i alpha_o |o_k - o_0|^2 / (k tau)``.
 In the relaxation a robot that crosses an obstacle with fractional ``z``
 now pays ``sum_j z_j`` of each side's cheapest split of ``g_j`` between
-deviating and pushing: for one pair alone the relaxation is exact.
+deviating and pushing: for one pair (one obstacle at one step) alone the
+relaxation is exact; over many pairs it pays the dearest, not the sum.
+Tangent planes of each perspective along its side's normal are added as
+plain rows, so the LP has them before any cone is separated.
 
 The hull goes where the free path meets the obstacle at rest (every
 ``g_j > 0``; option ``pairs = "all"``: every pair that needs encoding);
-other pairs get ``bigm-tight``'s rows.  Only a backend with
-``Capabilities.cuts`` (SCIP) reads the cost cuts; any other solves the same
-problem on the linear hull alone.
+other pairs get ``bigm-tight``'s rows.  Two more families (options):
+
+- ``no_jump``: where one step cannot take the robot from one face of an
+  obstacle to the opposite one, those two sides at consecutive steps
+  exclude each other (a linear row on the hull's binaries);
+- ``passage``: where the model's boxes (e.g. cut by an objective cap)
+  put the robot on the near face at one step and off it later, with no jump
+  possible, it must be beside the obstacle at some step between: a
+  disjunction over (step, side) whose hull with perspective costs says the
+  robot and that obstacle pay at least the cheapest way to be beside it.
+  These carry the cost of every obstacle the robot must push (the corridor).
+
+Only a backend with ``Capabilities.cuts`` (SCIP) reads the cost cuts; any
+other solves the same problem on the linear rows alone.
 """
 
 from __future__ import annotations
@@ -43,6 +57,30 @@ from modcore.plugin import hookimpl
 from modcore_plugins.bigm_tight import SIDES, SideReach, add_side_rows, side_reach
 
 PAIRS = ("colliding", "all")
+TANGENT_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+"""Tangent planes of each perspective cost at these fractions of the side's gap ``g`` (see add_tangents)."""
+
+
+def add_tangents(model: MIQPModel, name: str, copy: np.ndarray, cost: np.ndarray, scale: np.ndarray,
+                 direction: np.ndarray, gap: np.ndarray) -> None:
+    """Linear rows ``cost >= 2 t u . copy - t^2 scale`` (``u`` a unit direction, ``t = f g``, f in TANGENT_FRACTIONS).
+
+    Each is a tangent plane of the perspective ``|copy|^2 / scale``, valid
+    everywhere (``|copy - t u scale|^2 >= 0``), placed where the side's cost
+    is decided, along its normal up to its gap: the LP has them from the
+    start instead of waiting for a solver to separate the cone (SCIP's root
+    bound on the corridor capped at 10.1: 3.05 with the cones alone against
+    5.98 for the exact conic relaxation).
+    """
+    positive = gap > 0
+    if not positive.any():
+        return
+    copy, cost, scale = copy[positive], cost[positive], scale[positive]
+    direction, gap = direction[positive], gap[positive]
+    for fraction in TANGENT_FRACTIONS:
+        t = fraction * gap
+        model.add_rows(name, [(1.0, cost), (-2.0 * t * direction[:, 0], copy[:, 0]),
+                              (-2.0 * t * direction[:, 1], copy[:, 1]), (t * t, scale)], lower=0.0)
 
 
 def path_bound(costs: CostView, horizon: int, step: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -72,11 +110,12 @@ class HullEncoding(CollisionEncoding):
     name = "hull"
     description = ("disjunctive hull per obstacle and step with perspective cost cuts (a crossing robot pays for "
                    "deviating or pushing); bigm-tight where the free path is clear")
-    option_defaults = {"pairs": "colliding", "no_jump": True}
+    option_defaults = {"pairs": "colliding", "no_jump": True, "passage": True}
     option_help = {
         "pairs": "'colliding': hull where the free path meets the obstacle at rest, bigm-tight elsewhere; "
                  "'all': hull for every pair that needs encoding",
         "no_jump": "forbid opposite sides at consecutive steps where neither can move far enough to swap them",
+        "passage": "cost cuts for obstacles the robot must pass (it cannot jump them): it pays for one step beside them",
     }
 
     def __init__(self, **options: object) -> None:
@@ -108,6 +147,7 @@ class HullEncoding(CollisionEncoding):
         tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
         binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, g, q, f, free)
         jumps = add_no_jump_rows(model, context, reach, side_binary) if self.options["no_jump"] else 0
+        passages = add_passage_cuts(model, context, reach, q, f, free) if self.options["passage"] else 0
         return EncodingReport(
             tight.binaries + binaries,
             model.n_rows - rows_before,
@@ -115,6 +155,7 @@ class HullEncoding(CollisionEncoding):
                 **reach.pair_counts(),
                 "pairs_hull": int(hull_pairs.sum()),
                 "no_jump_rows": jumps,
+                "passages": passages,
                 "cone_rows": sum(len(r.epigraph) for r in model.cone_rows),
                 "free_path_bound": free,
             },
@@ -187,6 +228,11 @@ def add_hull_rows(
 
     # Cost cuts: perspective of each copy, then the robot and the obstacle pay at least their sums.
     model.add_cone_rows("hull_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, z)
+    normal = np.zeros((E, 2))
+    normal[np.arange(E), axis] = sign
+    side_gap = g[pi[ep], ps[ep], ej]
+    add_tangents(model, "hull_robot_tangent", d, rho, z, normal, side_gap)
+    add_tangents(model, "hull_obstacle_tangent", e, sigma, z, -normal, side_gap)
     movable = e_reach[ep] > 0
     if movable.any():
         model.add_cone_rows("hull_obstacle_perspective", [(1.0, e[movable, 0]), (1.0, e[movable, 1])],
@@ -245,6 +291,140 @@ def add_no_jump_rows(model: MIQPModel, context: CollisionContext, reach: SideRea
             model.add_rows(f"hull_no_jump_{a}{b}", [(1.0, first[i, s]), (1.0, second[i, s])], upper=1.0)
             total += int(i.size)
     return total
+
+
+def _jump_blocked(context: CollisionContext) -> np.ndarray | None:
+    """``(n, 2)``: along x / y, one step cannot take the robot from one face of the obstacle to the opposite one."""
+    costs = context.costs
+    if costs is None or costs.robot_step_bound is None or costs.obstacle_step_bound is None:
+        return None
+    reach_per_axis = costs.robot_step_bound[None, :] + costs.obstacle_step_bound
+    return reach_per_axis < 2.0 * context.separation[:, None] - 1e-9
+
+
+PASSAGES = ((0, 1, 0, (2, 3)), (0, 0, 1, (2, 3)), (1, 3, 2, (0, 1)), (1, 2, 3, (0, 1)))
+"""(axis, side impossible at the window's start, side impossible at its end, the sides beside the obstacle).
+
+Sides: 0 right of, 1 left of, 2 above, 3 below.  E.g. the first: the robot
+cannot be right of the obstacle at step ``k_a`` nor left of it at ``k_b``,
+so (no jumps along x) it is above or below it at some step in between.
+"""
+
+
+def passage_windows(context: CollisionContext, reach: SideReach) -> list[tuple[int, int, int, tuple[int, int]]]:
+    """``(obstacle, first, last, beside sides)`` windows (positions in ``reach.steps``) the robot must pass beside.
+
+    For each obstacle and direction the window is the shortest run of
+    consecutive steps from one where the robot cannot be on the far face
+    to one where it cannot be on the near face: some step in it has the
+    robot beside the obstacle, since no step can jump it.
+    """
+    blocked = _jump_blocked(context)
+    if blocked is None:
+        return []
+    can = reach.s_max >= reach.separation - 1e-9  # (n, S, 4)
+    steps = reach.steps
+    windows = []
+    for i in range(context.n_obstacles):
+        for axis, far, near, beside in PASSAGES:
+            if not blocked[i, axis]:
+                continue
+            start = None
+            for s in range(len(steps)):
+                if s and steps[s] != steps[s - 1] + 1:
+                    start = None  # the run of consecutive steps breaks
+                if not can[i, s, far]:
+                    start = s
+                elif start is not None and not can[i, s, near]:
+                    windows.append((i, start, s, beside))
+                    break
+    return windows
+
+
+def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideReach, q: np.ndarray, f: np.ndarray,
+                     free: float) -> int:
+    """Cost cuts for every passage window (:func:`passage_windows`); returns how many windows got them.
+
+    The robot is beside obstacle ``i`` at some step ``k`` of the window, on
+    side ``j``: a disjunction over ``(k, j)``.  Its hull with a weight
+    ``lam`` and a witness ``(d, e)`` per choice (no link to the real
+    offsets: any solution has one real witness) and the perspective costs
+    says the robot plus the obstacle pay at least the cheapest choice, and
+    more as branching removes choices:
+
+        sum lam = 1,  n_j . (d - e) >= g lam,  d in lam [d_lo, d_hi],  e in lam [e_lo, e_hi],
+        |d|^2 <= rho lam,  |e|^2 <= sigma lam,
+        robot cost >= J_free + sum q_k rho,  obstacle i's cost >= sum c_i / k sigma
+    """
+    costs = context.costs
+    assert costs is not None
+    windows = passage_windows(context, reach)
+    entries = []  # (obstacle, position in steps, side)
+    owner = []
+    for w, (i, first, last, beside) in enumerate(windows):
+        for s in range(first, last + 1):
+            for j in beside:
+                if reach.s_max[i, s, j] >= reach.separation[i, s, j] - 1e-9 and reach.steps[s] >= 1:
+                    entries.append((i, s, j))
+                    owner.append(w)
+    if not entries:
+        return 0
+    ei, es, ej = (np.array(v) for v in zip(*entries))
+    owner_arr = np.array(owner)
+    lb, ub = model.lb, model.ub
+    robot = context.robot_position[reach.steps[es]]  # (E, 2)
+    obstacle = context.obstacle_position[ei, reach.steps[es]]
+    centre, rest = f[es], costs.obstacle_start[ei]
+    d_lo, d_hi = lb[robot] - centre, ub[robot] - centre
+    e_lo, e_hi = lb[obstacle] - rest, ub[obstacle] - rest
+    E = len(entries)
+    lam = model.add_variables("passage_weight", E, 0.0, 1.0)
+    d = model.add_variables("passage_robot_witness", (E, 2), np.minimum(d_lo, 0), np.maximum(d_hi, 0))
+    e = model.add_variables("passage_obstacle_witness", (E, 2), np.minimum(e_lo, 0), np.maximum(e_hi, 0))
+    rho = model.add_variables("passage_robot_cost", E, 0.0, np.sum(np.maximum(d_lo**2, d_hi**2), axis=1))
+    sigma = model.add_variables("passage_obstacle_cost", E, 0.0, np.sum(np.maximum(e_lo**2, e_hi**2), axis=1))
+    axis = np.array([a for a, _ in SIDES])[ej]
+    sign = np.array([g for _, g in SIDES])[ej]
+    offset = centre - rest
+    g = reach.separation[ei, es, ej] - sign * offset[np.arange(E), axis]
+    model.add_rows("passage_side", [(sign, d[np.arange(E), axis]), (-sign, e[np.arange(E), axis]), (-g, lam)], lower=0.0)
+    for label, copy, lo, hi in (("robot", d, d_lo, d_hi), ("obstacle", e, e_lo, e_hi)):
+        model.add_rows(f"passage_{label}_low", [(1.0, copy), (-lo, lam[:, None])], lower=0.0)
+        model.add_rows(f"passage_{label}_high", [(1.0, copy), (-hi, lam[:, None])], upper=0.0)
+    model.add_cone_rows("passage_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, lam)
+    model.add_cone_rows("passage_obstacle_perspective", [(1.0, e[:, 0]), (1.0, e[:, 1])], sigma, lam)
+    normal = np.zeros((E, 2))
+    normal[np.arange(E), axis] = sign
+    add_tangents(model, "passage_robot_tangent", d, rho, lam, normal, g)
+    add_tangents(model, "passage_obstacle_tangent", e, sigma, lam, -normal, g)
+    width = int(np.bincount(owner_arr).max())
+    slot = np.full((len(windows), width), -1, np.int64)
+    for w in range(len(windows)):
+        members = np.flatnonzero(owner_arr == w)
+        slot[w, : members.size] = members
+    used = np.flatnonzero((slot >= 0).any(axis=1))
+    slot = slot[used]
+    present = (slot >= 0).astype(float)
+    pick = np.maximum(slot, 0)
+    model.add_rows("passage_one", [(present[:, t], lam[pick[:, t]]) for t in range(width)], 1.0, 1.0)
+    robot_parts = costs.robot_parts
+    model.add_objective_rows(
+        "passage_robot_cost",
+        [(1.0, robot_parts[t]) for t in range(robot_parts.size)],
+        [(-q[es[pick[:, t]]] * present[:, t], rho[pick[:, t]]) for t in range(width)],
+        lower=np.full(len(used), free - costs.robot_constant),
+    )
+    window_obstacle = np.array([windows[w][0] for w in used])
+    steps = np.maximum(reach.steps[es], 1).astype(float)
+    rate = costs.displacement_weight[ei] / steps
+    parts = costs.obstacle_parts[window_obstacle]
+    model.add_objective_rows(
+        "passage_obstacle_cost",
+        [(1.0, parts[:, t]) for t in range(parts.shape[1])],
+        [(-rate[pick[:, t]] * present[:, t], sigma[pick[:, t]]) for t in range(width)],
+        lower=np.zeros(len(used)),
+    )
+    return int(len(used))
 
 
 @hookimpl

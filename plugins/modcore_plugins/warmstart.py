@@ -42,7 +42,8 @@ class WarmStartedExact(SlicingStrategy):
     needs_warm_start = True
     option_defaults = {
         "slices": 2, "warm_share": 0.25, "cap": True, "recap": 0.3, "max_rounds": 8,
-        "incumbent": "uniform", "cpsat_share": 0.25, "probe": False,
+        "incumbent": "uniform", "cpsat_share": 0.25, "probe": False, "incumbent_encoding": "",
+        "incumbent_share": 0.5,
     }
     option_help = {
         "slices": "slices of the uniform pass when --slices is 1",
@@ -53,6 +54,11 @@ class WarmStartedExact(SlicingStrategy):
         "incumbent": "where the first incumbent comes from: uniform, cpsat (the whole scene) or both (the better)",
         "cpsat_share": "share of the time limit given to CP-SAT when incumbent is cpsat or both",
         "probe": "before each capped solve, fix the binaries the capped relaxation rules out (modcore.probing)",
+        "incumbent_encoding": "encoding of the uniform pass and of the capped rounds that improve the incumbent "
+                              "(e.g. bigm-tight, quick to incumbents, when the configured one is hull, strong "
+                              "bounds); the last round, with the rest of the time, uses the configured one; "
+                              "empty: the configured one throughout",
+        "incumbent_share": "with incumbent_encoding: share of the time limit for the pass and the improving rounds",
     }
 
     def __init__(self, **options: object) -> None:
@@ -70,6 +76,9 @@ class WarmStartedExact(SlicingStrategy):
             raise ConfigError(f"slicing 'warmstart': cpsat_share must be in (0, 1), got {self.options['cpsat_share']}")
         if self.options["slices"] < 1:
             raise ConfigError(f"slicing 'warmstart': slices must be >= 1, got {self.options['slices']}")
+        if not 0 < self.options["incumbent_share"] < 1:
+            raise ConfigError(f"slicing 'warmstart': incumbent_share must be in (0, 1), "
+                              f"got {self.options['incumbent_share']}")
 
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
         m = slices if slices > 1 else min(self.options["slices"], scene.horizon - 1)
@@ -78,6 +87,8 @@ class WarmStartedExact(SlicingStrategy):
         if not warm.has_solution:
             exact = solver.solve_window(scene, time_limit=_remaining(solver.time_limit, start))
             rounds: list[dict[str, object]] = []
+        elif self.options["incumbent_encoding"]:
+            exact, rounds = self._two_phase_rounds(scene, solver, warm, start)
         else:
             exact, rounds = self._capped_rounds(scene, solver, warm, start)
         exact.slicing = {"warm_start": record, "rounds": rounds}
@@ -87,6 +98,8 @@ class WarmStartedExact(SlicingStrategy):
     def _incumbent(self, scene: Scene, m: int, solver: WindowSolver) -> tuple[Result, dict[str, object]]:
         """The first incumbent: uniform slicing, CP-SAT on the whole scene, or the better of both."""
         limit, source = solver.time_limit, self.options["incumbent"]
+        if self.options["incumbent_encoding"]:
+            solver = _WithEncoding(solver, self.options["incumbent_encoding"])
         start = time.perf_counter()
         record: dict[str, object] = {"source": source}
         warm: Result | None = None
@@ -112,6 +125,28 @@ class WarmStartedExact(SlicingStrategy):
         assert warm is not None
         record.update(status=warm.status.value, objective=warm.objective, seconds=time.perf_counter() - start)
         return warm, record
+
+    def _two_phase_rounds(
+        self, scene: Scene, solver: WindowSolver, incumbent: Result, start: float
+    ) -> tuple[Result, list[dict[str, object]]]:
+        """Capped rounds with ``incumbent_encoding`` up to ``incumbent_share`` of the limit, then the configured one.
+
+        The first phase improves the incumbent where its encoding is quickest
+        at it; the last round, capped at the best cost found, proves with the
+        configured encoding's stronger bound.  Without a time limit the first
+        phase runs its rounds to the end.
+        """
+        limit = solver.time_limit
+        phase_limit = None if limit is None else limit * self.options["incumbent_share"]
+        first = _WithEncoding(solver, self.options["incumbent_encoding"], time_limit=phase_limit)
+        exact, rounds = self._capped_rounds(scene, first, incumbent, start)
+        for entry in rounds:
+            entry["encoding"] = self.options["incumbent_encoding"]
+        out_of_time = limit is not None and _remaining(limit, start) <= 0.5
+        if exact.status is Status.OPTIMAL or out_of_time or not exact.has_solution:
+            return exact, rounds
+        final, last = self._capped_rounds(scene, solver, exact, start)
+        return final, rounds + last
 
     def _capped_rounds(
         self, scene: Scene, solver: WindowSolver, incumbent: Result, start: float
@@ -147,6 +182,23 @@ class WarmStartedExact(SlicingStrategy):
             out_of_time = solver.time_limit is not None and _remaining(solver.time_limit, start) <= 0.5
             if exact.status is Status.OPTIMAL or not stopped_early or out_of_time:
                 return exact, rounds
+
+
+class _WithEncoding:
+    """A window solver that solves every window with the named encoding, optionally under a shorter overall limit."""
+
+    def __init__(self, solver: WindowSolver, encoding: str, time_limit: float | None = None) -> None:
+        self._solver, self._encoding, self._limit = solver, encoding, time_limit
+
+    @property
+    def time_limit(self) -> float | None:
+        return self._solver.time_limit if self._limit is None else self._limit
+
+    def solve_window(self, scene: Scene, **kwargs: object) -> Result:
+        return self._solver.solve_window(scene, **{"encoding": self._encoding, **kwargs})  # type: ignore[arg-type]
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._solver, name)
 
 
 def _remaining(limit: float | None, start: float) -> float | None:
