@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 
 import numpy as np
 import pytest
@@ -275,3 +276,34 @@ def test_warmstart_retries_the_uniform_pass_with_shorter_windows() -> None:
     result = WarmStartedExact(recap=0.0).run(scene, 2, solver)
     assert result.slicing["warm_start"]["slices"] == 4
     assert solver.calls[-1]["cap"] is not None
+
+
+class _EncodingRecorder(_ScriptedSolver):
+    """A scripted solver that also records the encoding each exact solve was asked for."""
+
+    def solve_window(self, scene, time_limit=None, warm_start=None, objective_cap=None, stop_at_objective=None,  # type: ignore[no-untyped-def]
+                     encoding=None):
+        result = super().solve_window(scene, time_limit, warm_start, objective_cap, stop_at_objective)
+        self.calls[-1]["encoding"] = encoding
+        self.calls[-1]["limit"] = time_limit
+        return result
+
+
+def test_warmstart_two_phase_rounds_switch_encoding_for_the_last_round() -> None:
+    """incumbent_encoding: improving rounds with it (under its share of the limit), the last with the configured one."""
+    from modcore_plugins.warmstart import WarmStartedExact
+
+    scene = go_around_scene()
+    warm = modcore.solve(scene, slices=2, time_limit=60)
+    solver = _EncodingRecorder(scene, warm, [("feasible", warm.objective * 0.999), ("optimal", warm.objective * 0.99)])
+    solver.time_limit = 100.0
+    strategy = WarmStartedExact(incumbent_encoding="bigm-tight", incumbent_share=0.4, recap=0.0)
+    exact, rounds = strategy._two_phase_rounds(scene, solver, warm, time.perf_counter())
+    assert [c["encoding"] for c in solver.calls] == ["bigm-tight", None]
+    assert solver.calls[0]["limit"] <= 40.0 + 1e-6 and solver.calls[1]["limit"] > 40.0
+    assert solver.calls[1]["cap"] == pytest.approx(warm.objective * 0.999)
+    assert exact.status is modcore.Status.OPTIMAL and [r.get("encoding") for r in rounds] == ["bigm-tight", None]
+    from modcore.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="incumbent_share"):
+        WarmStartedExact(incumbent_share=1.0)

@@ -145,7 +145,7 @@ class HullEncoding(CollisionEncoding):
             hull_pairs &= np.all(g > 0, axis=2)
         rows_before = model.n_rows
         tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
-        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, g, q, f, free)
+        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, (q, f, free))
         jumps = add_no_jump_rows(model, context, reach, side_binary) if self.options["no_jump"] else 0
         passages = add_passage_cuts(model, context, reach, q, f, free) if self.options["passage"] else 0
         return EncodingReport(
@@ -162,100 +162,135 @@ class HullEncoding(CollisionEncoding):
         )
 
 
+def add_side_copies(
+    model: MIQPModel,
+    context: CollisionContext,
+    reach: SideReach,
+    prefix: str,
+    entries: tuple[np.ndarray, np.ndarray, np.ndarray],
+    scale: np.ndarray,
+    group: np.ndarray,
+    path: tuple[np.ndarray, np.ndarray, float],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per entry (obstacle, step position, side) a robot and an obstacle copy scaled by ``scale``, and their costs.
+
+    For entry ``t`` with scale ``s_t`` (a binary or a weight): the side's
+    row ``sign (d_t - e_t)[axis] >= g_t s_t``, the boxes ``lo s_t <= copy <=
+    hi s_t`` (offsets from ``f_k`` and ``o_0``), the perspective cuts
+    ``|d_t|^2 <= rho_t s_t``, ``|e_t|^2 <= sigma_t s_t`` with their tangent
+    rows, and per ``group`` (entries of one obstacle) the objective rows
+    "robot cost >= J_free + sum q_k rho" and "obstacle cost >= sum c_i / k sigma".
+    Returns the copies ``d, e`` (``(E, 2)`` each).
+    """
+    costs = context.costs
+    assert costs is not None and costs.displacement_weight is not None
+    q, f, free = path
+    ei, es, ej = entries
+    count = ei.size
+    lb, ub = model.lb, model.ub
+    robot = context.robot_position[reach.steps[es]]  # (E, 2)
+    obstacle = context.obstacle_position[ei, reach.steps[es]]
+    centre, rest = f[es], costs.obstacle_start[ei]
+    d_lo, d_hi = lb[robot] - centre, ub[robot] - centre
+    e_lo, e_hi = lb[obstacle] - rest, ub[obstacle] - rest
+    d = model.add_variables(f"{prefix}_robot_copy", (count, 2), np.minimum(d_lo, 0), np.maximum(d_hi, 0))
+    e = model.add_variables(f"{prefix}_obstacle_copy", (count, 2), np.minimum(e_lo, 0), np.maximum(e_hi, 0))
+    e_reach = np.sum(np.maximum(e_lo**2, e_hi**2), axis=1)
+    rho = model.add_variables(f"{prefix}_robot_cost", count, 0.0, np.sum(np.maximum(d_lo**2, d_hi**2), axis=1))
+    sigma = model.add_variables(f"{prefix}_obstacle_cost", count, 0.0, e_reach)
+
+    axis = np.array([a for a, _ in SIDES])[ej]
+    sign = np.array([g for _, g in SIDES])[ej]
+    rows = np.arange(count)
+    gap = reach.separation[ei, es, ej] - sign * (centre - rest)[rows, axis]
+    model.add_rows(f"{prefix}_separation", [(sign, d[rows, axis]), (-sign, e[rows, axis]), (-gap, scale)], lower=0.0)
+    for label, copy, lo, hi in (("robot", d, d_lo, d_hi), ("obstacle", e, e_lo, e_hi)):
+        model.add_rows(f"{prefix}_{label}_copy_low", [(1.0, copy), (-lo, scale[:, None])], lower=0.0)
+        model.add_rows(f"{prefix}_{label}_copy_high", [(1.0, copy), (-hi, scale[:, None])], upper=0.0)
+
+    normal = np.zeros((count, 2))
+    normal[rows, axis] = sign
+    model.add_cone_rows(f"{prefix}_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, scale)
+    add_tangents(model, f"{prefix}_robot_tangent", d, rho, scale, normal, gap)
+    movable = e_reach > 0
+    if movable.any():
+        model.add_cone_rows(f"{prefix}_obstacle_perspective", [(1.0, e[movable, 0]), (1.0, e[movable, 1])],
+                            sigma[movable], scale[movable])
+        add_tangents(model, f"{prefix}_obstacle_tangent", e[movable], sigma[movable], scale[movable],
+                     -normal[movable], gap[movable])
+
+    # Per group: the robot pays at least J_free + sum q rho, its obstacle at least sum c / k sigma.
+    present, pick = group_slots(group)
+    width, groups = pick.shape[1], pick.shape[0]
+    owner = ei[pick[:, 0]]
+    rate = costs.displacement_weight[ei] / np.maximum(reach.steps[es], 1).astype(float)
+    robot_parts, obstacle_parts = costs.robot_parts, costs.obstacle_parts[owner]
+    model.add_objective_rows(
+        f"{prefix}_robot_cost",
+        [(1.0, robot_parts[t]) for t in range(robot_parts.size)],
+        [(-q[es[pick[:, t]]] * present[:, t], rho[pick[:, t]]) for t in range(width)],
+        lower=np.full(groups, free - costs.robot_constant),
+    )
+    model.add_objective_rows(
+        f"{prefix}_obstacle_cost",
+        [(1.0, obstacle_parts[:, t]) for t in range(obstacle_parts.shape[1])],
+        [(-rate[pick[:, t]] * present[:, t], sigma[pick[:, t]]) for t in range(width)],
+        lower=np.zeros(groups),
+    )
+    return d, e
+
+
+def group_slots(group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For groups ``0..G-1`` of entries: ``(present, pick)``, ``(G, width)``, each row one group's entries.
+
+    ``pick`` holds entry indices (0 where the group has fewer), ``present``
+    1.0 where ``pick`` is a real member: ready for ``add_rows`` terms.
+    """
+    sizes = np.bincount(group)
+    slot = np.full((sizes.size, int(sizes.max())), -1, np.int64)
+    for k in range(sizes.size):
+        members = np.flatnonzero(group == k)
+        slot[k, : members.size] = members
+    return (slot >= 0).astype(float), np.maximum(slot, 0)
+
+
 def add_hull_rows(
     model: MIQPModel,
     context: CollisionContext,
     reach: SideReach,
     pairs: np.ndarray,
-    g: np.ndarray,
-    q: np.ndarray,
-    f: np.ndarray,
-    free: float,
+    path: tuple[np.ndarray, np.ndarray, float],
 ) -> tuple[int, np.ndarray]:
-    """The hull's variables, rows and cuts for the ``(n, S)`` mask ``pairs``.
+    """The hull's binaries, copies, rows and cuts for the ``(n, S)`` mask ``pairs``.
 
     Returns the binaries added and, shape ``(n, S, 4)``, each side's binary
     (``z = 1``: the side holds) or -1.
     """
     costs = context.costs
-    assert costs is not None and costs.displacement_weight is not None
+    assert costs is not None
     pi, ps = np.nonzero(pairs)
     side_binary = np.full(reach.s_min.shape, -1, np.int64)
     if pi.size == 0:
         return 0, side_binary
-    sides = reach.written[pi, ps]  # (P, 4)
-    ep, ej = np.nonzero(sides)  # entries: pair ep, side ej
-    E = ep.size
-    lb, ub = model.lb, model.ub
-    robot = context.robot_position[reach.steps[ps]]  # (P, 2)
-    obstacle = context.obstacle_position[pi, reach.steps[ps]]  # (P, 2)
-    centre = f[ps]  # (P, 2)
-    rest = costs.obstacle_start[pi]  # (P, 2)
-    d_lo, d_hi = lb[robot] - centre, ub[robot] - centre
-    e_lo, e_hi = lb[obstacle] - rest, ub[obstacle] - rest
-
-    z = model.add_variables("hull_side", E, binary=True)
+    ep, ej = np.nonzero(reach.written[pi, ps])  # entries: pair ep, side ej
+    z = model.add_variables("hull_side", ep.size, binary=True)
     side_binary[pi[ep], ps[ep], ej] = z
-    d = model.add_variables("hull_robot_copy", (E, 2), np.minimum(d_lo[ep], 0), np.maximum(d_hi[ep], 0))
-    e = model.add_variables("hull_obstacle_copy", (E, 2), np.minimum(e_lo[ep], 0), np.maximum(e_hi[ep], 0))
-    d_reach = np.sum(np.maximum(d_lo**2, d_hi**2), axis=1)
-    e_reach = np.sum(np.maximum(e_lo**2, e_hi**2), axis=1)
-    rho = model.add_variables("hull_robot_cost", E, 0.0, d_reach[ep])
-    sigma = model.add_variables("hull_obstacle_cost", E, 0.0, e_reach[ep])
+    d, e = add_side_copies(model, context, reach, "hull", (pi[ep], ps[ep], ej), z, ep, path)
 
-    # Copies sum to the offsets: p_k - sum_j d_j = f_k, o_k - sum_j e_j = o_0.
+    # Exactly one side per pair; the copies sum to the offsets p_k - f_k and o_k - o_0.
     slot = np.full((pi.size, 4), -1, np.int64)
-    slot[ep, ej] = np.arange(E)
-    present = (slot >= 0).astype(float)
+    slot[ep, ej] = np.arange(ep.size)
+    present, pick = (slot >= 0).astype(float), np.maximum(slot, 0)
+    model.add_rows("hull_one_side", [(present[:, j], z[pick[:, j]]) for j in range(4)], 1.0, 1.0)
+    robot = context.robot_position[reach.steps[ps]]
+    obstacle = context.obstacle_position[pi, reach.steps[ps]]
+    centre, rest = path[1][ps], costs.obstacle_start[pi]
     for axis in (0, 1):
         model.add_rows(f"hull_robot_sum_{'xy'[axis]}", [(1.0, robot[:, axis])]
-                       + [(-present[:, j], d[np.maximum(slot[:, j], 0), axis]) for j in range(4)],
-                       centre[:, axis], centre[:, axis])
+                       + [(-present[:, j], d[pick[:, j], axis]) for j in range(4)], centre[:, axis], centre[:, axis])
         model.add_rows(f"hull_obstacle_sum_{'xy'[axis]}", [(1.0, obstacle[:, axis])]
-                       + [(-present[:, j], e[np.maximum(slot[:, j], 0), axis]) for j in range(4)],
-                       rest[:, axis], rest[:, axis])
-    model.add_rows("hull_one_side", [(present[:, j], z[np.maximum(slot[:, j], 0)]) for j in range(4)], 1.0, 1.0)
-
-    # Side j of its copy: sign (d_j - e_j)[axis] >= g_j z_j.
-    axis = np.array([a for a, _ in SIDES])[ej]
-    sign = np.array([s for _, s in SIDES])[ej]
-    model.add_rows("hull_separation", [(sign, d[np.arange(E), axis]), (-sign, e[np.arange(E), axis]),
-                                       (-g[pi[ep], ps[ep], ej], z)], lower=0.0)
-    # Copies vanish with their binary: lo z <= copy <= hi z.
-    for label, copy, lo, hi in (("robot", d, d_lo, d_hi), ("obstacle", e, e_lo, e_hi)):
-        model.add_rows(f"hull_{label}_copy_low", [(1.0, copy), (-lo[ep], z[:, None])], lower=0.0)
-        model.add_rows(f"hull_{label}_copy_high", [(1.0, copy), (-hi[ep], z[:, None])], upper=0.0)
-
-    # Cost cuts: perspective of each copy, then the robot and the obstacle pay at least their sums.
-    model.add_cone_rows("hull_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, z)
-    normal = np.zeros((E, 2))
-    normal[np.arange(E), axis] = sign
-    side_gap = g[pi[ep], ps[ep], ej]
-    add_tangents(model, "hull_robot_tangent", d, rho, z, normal, side_gap)
-    add_tangents(model, "hull_obstacle_tangent", e, sigma, z, -normal, side_gap)
-    movable = e_reach[ep] > 0
-    if movable.any():
-        model.add_cone_rows("hull_obstacle_perspective", [(1.0, e[movable, 0]), (1.0, e[movable, 1])],
-                            sigma[movable], z[movable])
-    rho_slot = np.where(slot >= 0, rho[np.maximum(slot, 0)], 0)
-    sigma_slot = np.where(slot >= 0, sigma[np.maximum(slot, 0)], 0)
-    robot_parts = costs.robot_parts
-    model.add_objective_rows(
-        "hull_robot_cost",
-        [(1.0, robot_parts[t]) for t in range(robot_parts.size)],
-        [(-q[ps] * present[:, j], rho_slot[:, j]) for j in range(4)],
-        lower=np.full(pi.size, free - costs.robot_constant),
-    )
-    steps = np.maximum(reach.steps[ps], 1).astype(float)
-    rate = costs.displacement_weight[pi] / steps
-    parts = costs.obstacle_parts[pi]  # (P, m)
-    model.add_objective_rows(
-        "hull_obstacle_cost",
-        [(1.0, parts[:, t]) for t in range(parts.shape[1])],
-        [(-rate * present[:, j], sigma_slot[:, j]) for j in range(4)],
-        lower=np.zeros(pi.size),
-    )
-    return int(E), side_binary
+                       + [(-present[:, j], e[pick[:, j], axis]) for j in range(4)], rest[:, axis], rest[:, axis])
+    return int(z.size), side_binary
 
 
 OPPOSITE = ((0, 1), (1, 0), (2, 3), (3, 2))
@@ -370,61 +405,12 @@ def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideRea
     if not entries:
         return 0
     ei, es, ej = (np.array(v) for v in zip(*entries))
-    owner_arr = np.array(owner)
-    lb, ub = model.lb, model.ub
-    robot = context.robot_position[reach.steps[es]]  # (E, 2)
-    obstacle = context.obstacle_position[ei, reach.steps[es]]
-    centre, rest = f[es], costs.obstacle_start[ei]
-    d_lo, d_hi = lb[robot] - centre, ub[robot] - centre
-    e_lo, e_hi = lb[obstacle] - rest, ub[obstacle] - rest
-    E = len(entries)
-    lam = model.add_variables("passage_weight", E, 0.0, 1.0)
-    d = model.add_variables("passage_robot_witness", (E, 2), np.minimum(d_lo, 0), np.maximum(d_hi, 0))
-    e = model.add_variables("passage_obstacle_witness", (E, 2), np.minimum(e_lo, 0), np.maximum(e_hi, 0))
-    rho = model.add_variables("passage_robot_cost", E, 0.0, np.sum(np.maximum(d_lo**2, d_hi**2), axis=1))
-    sigma = model.add_variables("passage_obstacle_cost", E, 0.0, np.sum(np.maximum(e_lo**2, e_hi**2), axis=1))
-    axis = np.array([a for a, _ in SIDES])[ej]
-    sign = np.array([g for _, g in SIDES])[ej]
-    offset = centre - rest
-    g = reach.separation[ei, es, ej] - sign * offset[np.arange(E), axis]
-    model.add_rows("passage_side", [(sign, d[np.arange(E), axis]), (-sign, e[np.arange(E), axis]), (-g, lam)], lower=0.0)
-    for label, copy, lo, hi in (("robot", d, d_lo, d_hi), ("obstacle", e, e_lo, e_hi)):
-        model.add_rows(f"passage_{label}_low", [(1.0, copy), (-lo, lam[:, None])], lower=0.0)
-        model.add_rows(f"passage_{label}_high", [(1.0, copy), (-hi, lam[:, None])], upper=0.0)
-    model.add_cone_rows("passage_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, lam)
-    model.add_cone_rows("passage_obstacle_perspective", [(1.0, e[:, 0]), (1.0, e[:, 1])], sigma, lam)
-    normal = np.zeros((E, 2))
-    normal[np.arange(E), axis] = sign
-    add_tangents(model, "passage_robot_tangent", d, rho, lam, normal, g)
-    add_tangents(model, "passage_obstacle_tangent", e, sigma, lam, -normal, g)
-    width = int(np.bincount(owner_arr).max())
-    slot = np.full((len(windows), width), -1, np.int64)
-    for w in range(len(windows)):
-        members = np.flatnonzero(owner_arr == w)
-        slot[w, : members.size] = members
-    used = np.flatnonzero((slot >= 0).any(axis=1))
-    slot = slot[used]
-    present = (slot >= 0).astype(float)
-    pick = np.maximum(slot, 0)
-    model.add_rows("passage_one", [(present[:, t], lam[pick[:, t]]) for t in range(width)], 1.0, 1.0)
-    robot_parts = costs.robot_parts
-    model.add_objective_rows(
-        "passage_robot_cost",
-        [(1.0, robot_parts[t]) for t in range(robot_parts.size)],
-        [(-q[es[pick[:, t]]] * present[:, t], rho[pick[:, t]]) for t in range(width)],
-        lower=np.full(len(used), free - costs.robot_constant),
-    )
-    window_obstacle = np.array([windows[w][0] for w in used])
-    steps = np.maximum(reach.steps[es], 1).astype(float)
-    rate = costs.displacement_weight[ei] / steps
-    parts = costs.obstacle_parts[window_obstacle]
-    model.add_objective_rows(
-        "passage_obstacle_cost",
-        [(1.0, parts[:, t]) for t in range(parts.shape[1])],
-        [(-rate[pick[:, t]] * present[:, t], sigma[pick[:, t]]) for t in range(width)],
-        lower=np.zeros(len(used)),
-    )
-    return int(len(used))
+    lam = model.add_variables("passage_weight", ei.size, 0.0, 1.0)
+    group = np.unique(np.array(owner), return_inverse=True)[1]
+    add_side_copies(model, context, reach, "passage", (ei, es, ej), lam, group, (q, f, free))
+    present, pick = group_slots(group)
+    model.add_rows("passage_one", [(present[:, t], lam[pick[:, t]]) for t in range(pick.shape[1])], 1.0, 1.0)
+    return int(pick.shape[0])
 
 
 @hookimpl
