@@ -248,3 +248,14 @@ def test_warmstart_two_phase_uses_the_incumbent_encoding_then_the_configured_one
     encodings = [r.get("encoding") for r in result.slicing["rounds"]]
     assert encodings[0] == "bigm-tight"
     assert result.encoding in ("hull", "bigm-tight")
+
+
+def test_tangents_only_keep_the_optimum() -> None:
+    """``cones = false``: the perspective costs by their tangent rows alone; no cone rows, the same optimum."""
+    reference = reference_problem("corridor_small")
+    planner = _planner("hull", cones=False)
+    built = planner.build(reference.scene)
+    assert not built.model.cone_rows and built.model.objective_rows
+    result = planner.solve_window(reference.scene, objective_cap=reference.objective * 1.01)
+    assert result.status.value == "optimal" and result.verification["ok"]
+    assert result.objective == pytest.approx(reference.objective, rel=REL)

@@ -110,12 +110,13 @@ class HullEncoding(CollisionEncoding):
     name = "hull"
     description = ("disjunctive hull per obstacle and step with perspective cost cuts (a crossing robot pays for "
                    "deviating or pushing); bigm-tight where the free path is clear")
-    option_defaults = {"pairs": "colliding", "no_jump": True, "passage": True}
+    option_defaults = {"pairs": "colliding", "no_jump": True, "passage": True, "cones": True}
     option_help = {
         "pairs": "'colliding': hull where the free path meets the obstacle at rest, bigm-tight elsewhere; "
                  "'all': hull for every pair that needs encoding",
         "no_jump": "forbid opposite sides at consecutive steps where neither can move far enough to swap them",
         "passage": "cost cuts for obstacles the robot must pass (it cannot jump them): it pays for one step beside them",
+        "cones": "the perspective costs as cones (exact); false: only their tangent rows (linear, cheaper per node)",
     }
 
     def __init__(self, **options: object) -> None:
@@ -145,9 +146,10 @@ class HullEncoding(CollisionEncoding):
             hull_pairs &= np.all(g > 0, axis=2)
         rows_before = model.n_rows
         tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
-        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, (q, f, free))
+        cones = self.options["cones"]
+        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, (q, f, free), cones)
         jumps = add_no_jump_rows(model, context, reach, side_binary) if self.options["no_jump"] else 0
-        passages = add_passage_cuts(model, context, reach, q, f, free) if self.options["passage"] else 0
+        passages = add_passage_cuts(model, context, reach, (q, f, free), cones) if self.options["passage"] else 0
         return EncodingReport(
             tight.binaries + binaries,
             model.n_rows - rows_before,
@@ -171,6 +173,7 @@ def add_side_copies(
     scale: np.ndarray,
     group: np.ndarray,
     path: tuple[np.ndarray, np.ndarray, float],
+    cones: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per entry (obstacle, step position, side) a robot and an obstacle copy scaled by ``scale``, and their costs.
 
@@ -210,12 +213,14 @@ def add_side_copies(
 
     normal = np.zeros((count, 2))
     normal[rows, axis] = sign
-    model.add_cone_rows(f"{prefix}_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, scale)
+    if cones:
+        model.add_cone_rows(f"{prefix}_robot_perspective", [(1.0, d[:, 0]), (1.0, d[:, 1])], rho, scale)
     add_tangents(model, f"{prefix}_robot_tangent", d, rho, scale, normal, gap)
     movable = e_reach > 0
-    if movable.any():
+    if movable.any() and cones:
         model.add_cone_rows(f"{prefix}_obstacle_perspective", [(1.0, e[movable, 0]), (1.0, e[movable, 1])],
                             sigma[movable], scale[movable])
+    if movable.any():
         add_tangents(model, f"{prefix}_obstacle_tangent", e[movable], sigma[movable], scale[movable],
                      -normal[movable], gap[movable])
 
@@ -260,6 +265,7 @@ def add_hull_rows(
     reach: SideReach,
     pairs: np.ndarray,
     path: tuple[np.ndarray, np.ndarray, float],
+    cones: bool = True,
 ) -> tuple[int, np.ndarray]:
     """The hull's binaries, copies, rows and cuts for the ``(n, S)`` mask ``pairs``.
 
@@ -275,7 +281,7 @@ def add_hull_rows(
     ep, ej = np.nonzero(reach.written[pi, ps])  # entries: pair ep, side ej
     z = model.add_variables("hull_side", ep.size, binary=True)
     side_binary[pi[ep], ps[ep], ej] = z
-    d, e = add_side_copies(model, context, reach, "hull", (pi[ep], ps[ep], ej), z, ep, path)
+    d, e = add_side_copies(model, context, reach, "hull", (pi[ep], ps[ep], ej), z, ep, path, cones)
 
     # Exactly one side per pair; the copies sum to the offsets p_k - f_k and o_k - o_0.
     slot = np.full((pi.size, 4), -1, np.int64)
@@ -376,8 +382,8 @@ def passage_windows(context: CollisionContext, reach: SideReach) -> list[tuple[i
     return windows
 
 
-def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideReach, q: np.ndarray, f: np.ndarray,
-                     free: float) -> int:
+def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideReach,
+                     path: tuple[np.ndarray, np.ndarray, float], cones: bool = True) -> int:
     """Cost cuts for every passage window (:func:`passage_windows`); returns how many windows got them.
 
     The robot is beside obstacle ``i`` at some step ``k`` of the window, on
@@ -407,7 +413,7 @@ def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideRea
     ei, es, ej = (np.array(v) for v in zip(*entries))
     lam = model.add_variables("passage_weight", ei.size, 0.0, 1.0)
     group = np.unique(np.array(owner), return_inverse=True)[1]
-    add_side_copies(model, context, reach, "passage", (ei, es, ej), lam, group, (q, f, free))
+    add_side_copies(model, context, reach, "passage", (ei, es, ej), lam, group, path, cones)
     present, pick = group_slots(group)
     model.add_rows("passage_one", [(present[:, t], lam[pick[:, t]]) for t in range(pick.shape[1])], 1.0, 1.0)
     return int(pick.shape[0])
