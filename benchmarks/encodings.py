@@ -79,6 +79,7 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "hull": {"encoding": "hull"},
     "hull-all": {"encoding": "hull", "encoding_options": {"pairs": "all"}},
     "warmstart+hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2},
+    "warmstart+bigm-tight-m3": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 3},
     "warmstart+tight>hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2,
                              "slicing_options": {"incumbent_encoding": "bigm-tight"}},
     "bigm-nonlp": {"encoding": "bigm", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
