@@ -8,6 +8,7 @@ or an unknown plugin.  Bad input never reaches the user as a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -178,13 +179,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``modcore`` command; returns the exit code."""
     args = build_parser().parse_args(argv)
     try:
-        return _COMMANDS[args.command](args)
+        code = _COMMANDS[args.command](args)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at the interpreter's exit
+        return code
     except ModcoreError as exc:
         print(f"modcore: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("modcore: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (``modcore plugins | head``): not an error of ours, and no traceback.
+        _silence_stdout()
+        return 0
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
 
 
 def _load_scene(path: str):  # type: ignore[no-untyped-def]

@@ -345,3 +345,17 @@ def test_installed_script_solves_and_refuses_bad_input(tmp_path: Path) -> None:
     done = _script("solve", str(scene), "--backend", "gurobi")
     assert done.returncode == 2
     assert_one_line_error(done.stderr, "backend 'gurobi' not found; installed: ", "scip")
+
+
+def test_a_closed_pipe_is_not_a_traceback() -> None:
+    """``modcore plugins | grep -q x``: the reader leaves early; exit 0, no traceback."""
+    import subprocess
+    import sys as _sys
+
+    process = subprocess.Popen([_sys.executable, "-m", "modcore.cli", "plugins"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE)
+    assert process.stdout is not None
+    process.stdout.close()  # the reader goes away before the listing is written
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 0
+    assert b"Traceback" not in stderr
