@@ -313,21 +313,17 @@ def add_no_jump_rows(model: MIQPModel, context: CollisionContext, reach: SideRea
     holds`` the row is valid; in the relaxation it makes the weight that
     ends on the far face pass through the two others, which cost.
     """
-    costs = context.costs
-    if costs is None or costs.robot_step_bound is None or costs.obstacle_step_bound is None:
-        return 0
+    blocked = _jump_blocked(context)  # (n, 2)
     steps = reach.steps
     consecutive = np.flatnonzero(np.diff(steps) == 1)  # positions s with steps[s+1] = steps[s] + 1
-    if consecutive.size == 0:
+    if blocked is None or consecutive.size == 0:
         return 0
-    reach_per_axis = costs.robot_step_bound[None, :] + costs.obstacle_step_bound  # (n, 2)
     total = 0
     for a, b in OPPOSITE:
         axis = SIDES[a][0]
-        blocked = reach_per_axis[:, axis] < 2.0 * context.separation - 1e-9  # (n,)
         first = side_binary[:, consecutive, a]
         second = side_binary[:, consecutive + 1, b]
-        i, s = np.nonzero((first >= 0) & (second >= 0) & blocked[:, None])
+        i, s = np.nonzero((first >= 0) & (second >= 0) & blocked[:, axis, None])
         if i.size:
             model.add_rows(f"hull_no_jump_{a}{b}", [(1.0, first[i, s]), (1.0, second[i, s])], upper=1.0)
             total += int(i.size)
