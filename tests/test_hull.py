@@ -26,6 +26,16 @@ REL = 1e-4
 TIME_LIMIT = 60.0
 
 
+def _cost_view_of(built):  # type: ignore[no-untyped-def]
+    """The CostView the encoding saw when ``built`` was made (rebuilt from its parts)."""
+    from modcore.formulation import _cost_view
+
+    scene = built.scene
+    return _cost_view(scene, built.robot_dynamics, built.obstacle_dynamics, built.model,
+                      built.robot_dynamics.initial_state(scene.robot),
+                      np.array([built.obstacle_dynamics.initial_state(o) for o in scene.obstacles]))
+
+
 def _planner(encoding: str, **options: object) -> Planner:
     return Planner(SolveConfig(encoding=encoding, backend="scip", time_limit=TIME_LIMIT, encoding_options=options))
 
@@ -111,13 +121,8 @@ def test_linear_hull_without_cuts_is_exact_and_cuts_hold_at_the_optimum() -> Non
 
 def test_path_bound_is_below_every_path() -> None:
     """``J_r >= J_free + q_k |p_k - f_k|^2`` for random paths (the robot cut's premise)."""
-    from modcore.formulation import _cost_view
-
     built = _planner("hull").build(go_around_scene())
-
-    view = _cost_view(built.scene, built.robot_dynamics, built.obstacle_dynamics, built.model,
-                      built.robot_dynamics.initial_state(built.scene.robot),
-                      np.array([built.obstacle_dynamics.initial_state(o) for o in built.scene.obstacles]))
+    view = _cost_view_of(built)
     T = built.scene.horizon
     steps = np.arange(1, T)
     q, f, free = path_bound(view, T, steps)
@@ -132,13 +137,9 @@ def test_path_bound_is_below_every_path() -> None:
 
 def test_cost_view_adds_up_to_the_objective() -> None:
     """Robot parts + constant + obstacle parts are the whole objective (what the objective rows rely on)."""
-    from modcore.formulation import _cost_view
-
     built = _planner("hull").build(go_around_scene())
     model = built.model
-    view = _cost_view(built.scene, built.robot_dynamics, built.obstacle_dynamics, model,
-                      built.robot_dynamics.initial_state(built.scene.robot),
-                      np.array([built.obstacle_dynamics.initial_state(o) for o in built.scene.obstacles]))
+    view = _cost_view_of(built)
     x = np.random.default_rng(0).normal(size=model.n_variables)
     terms = model.objective_terms(x)
     total = terms[view.robot_parts].sum() + view.robot_constant + terms[view.obstacle_parts].sum()

@@ -147,9 +147,9 @@ class HullEncoding(CollisionEncoding):
         rows_before = model.n_rows
         tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
         cones = self.options["cones"]
-        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, (q, f, free), cones)
+        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, (q, f, free), g, cones)
         jumps = add_no_jump_rows(model, context, reach, side_binary) if self.options["no_jump"] else 0
-        passages = add_passage_cuts(model, context, reach, (q, f, free), cones) if self.options["passage"] else 0
+        passages = add_passage_cuts(model, context, reach, (q, f, free), g, cones) if self.options["passage"] else 0
         return EncodingReport(
             tight.binaries + binaries,
             model.n_rows - rows_before,
@@ -173,12 +173,14 @@ def add_side_copies(
     scale: np.ndarray,
     group: np.ndarray,
     path: tuple[np.ndarray, np.ndarray, float],
+    gaps: np.ndarray,
     cones: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per entry (obstacle, step position, side) a robot and an obstacle copy scaled by ``scale``, and their costs.
 
     For entry ``t`` with scale ``s_t`` (a binary or a weight): the side's
-    row ``sign (d_t - e_t)[axis] >= g_t s_t``, the boxes ``lo s_t <= copy <=
+    row ``sign (d_t - e_t)[axis] >= g_t s_t`` (``g`` from ``gaps``, ``(n, S, 4)``,
+    ``R - n_j . (f_k - o_0)`` as :meth:`HullEncoding.encode` computes it), the boxes ``lo s_t <= copy <=
     hi s_t`` (offsets from ``f_k`` and ``o_0``), the perspective cuts
     ``|d_t|^2 <= rho_t s_t``, ``|e_t|^2 <= sigma_t s_t`` with their tangent
     rows, and per ``group`` (entries of one obstacle) the objective rows
@@ -205,7 +207,7 @@ def add_side_copies(
     axis = np.array([a for a, _ in SIDES])[ej]
     sign = np.array([g for _, g in SIDES])[ej]
     rows = np.arange(count)
-    gap = reach.separation[ei, es, ej] - sign * (centre - rest)[rows, axis]
+    gap = gaps[ei, es, ej]
     model.add_rows(f"{prefix}_separation", [(sign, d[rows, axis]), (-sign, e[rows, axis]), (-gap, scale)], lower=0.0)
     for label, copy, lo, hi in (("robot", d, d_lo, d_hi), ("obstacle", e, e_lo, e_hi)):
         model.add_rows(f"{prefix}_{label}_copy_low", [(1.0, copy), (-lo, scale[:, None])], lower=0.0)
@@ -265,6 +267,7 @@ def add_hull_rows(
     reach: SideReach,
     pairs: np.ndarray,
     path: tuple[np.ndarray, np.ndarray, float],
+    gaps: np.ndarray,
     cones: bool = True,
 ) -> tuple[int, np.ndarray]:
     """The hull's binaries, copies, rows and cuts for the ``(n, S)`` mask ``pairs``.
@@ -281,7 +284,7 @@ def add_hull_rows(
     ep, ej = np.nonzero(reach.written[pi, ps])  # entries: pair ep, side ej
     z = model.add_variables("hull_side", ep.size, binary=True)
     side_binary[pi[ep], ps[ep], ej] = z
-    d, e = add_side_copies(model, context, reach, "hull", (pi[ep], ps[ep], ej), z, ep, path, cones)
+    d, e = add_side_copies(model, context, reach, "hull", (pi[ep], ps[ep], ej), z, ep, path, gaps, cones)
 
     # Exactly one side per pair; the copies sum to the offsets p_k - f_k and o_k - o_0.
     slot = np.full((pi.size, 4), -1, np.int64)
@@ -379,7 +382,7 @@ def passage_windows(context: CollisionContext, reach: SideReach) -> list[tuple[i
 
 
 def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideReach,
-                     path: tuple[np.ndarray, np.ndarray, float], cones: bool = True) -> int:
+                     path: tuple[np.ndarray, np.ndarray, float], gaps: np.ndarray, cones: bool = True) -> int:
     """Cost cuts for every passage window (:func:`passage_windows`); returns how many windows got them.
 
     The robot is beside obstacle ``i`` at some step ``k`` of the window, on
@@ -409,7 +412,7 @@ def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideRea
     ei, es, ej = (np.array(v) for v in zip(*entries))
     lam = model.add_variables("passage_weight", ei.size, 0.0, 1.0)
     group = np.unique(np.array(owner), return_inverse=True)[1]
-    add_side_copies(model, context, reach, "passage", (ei, es, ej), lam, group, path, cones)
+    add_side_copies(model, context, reach, "passage", (ei, es, ej), lam, group, path, gaps, cones)
     present, pick = group_slots(group)
     model.add_rows("passage_one", [(present[:, t], lam[pick[:, t]]) for t in range(pick.shape[1])], 1.0, 1.0)
     return int(pick.shape[0])
