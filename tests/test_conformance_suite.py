@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import textwrap
@@ -13,7 +14,7 @@ from broken_plugins.dynamics import StepMismatchDynamics
 from modcore.backend import Capabilities
 from modcore.cli import main
 from modcore.plugin import build_registry, hookimpl, manager
-from modcore.testing import checks_for, parametrize_with_checks
+from modcore.testing import CheckOutcome, SuiteReport, checks_for, parametrize_with_checks, run_checks
 from modcore.testing.checks_common import known_features
 from modcore.testing.harness import as_subject
 from modcore_plugins.scip import ScipBackend
@@ -141,12 +142,32 @@ def test_a_skip_fails_in_strict_mode_unless_listed(tmp_path: Path, strict: bool,
 
 
 def test_pytest_plugin_runs_the_suite_on_an_installed_plugin(tmp_path: Path) -> None:
-    out = _run([sys.executable, "-m", "pytest", "--modcore-plugin", "obstacle", "--modcore-strict",
-                "--modcore-expect-fail", "check_declaration=only to see an xpass", "-v", "-p", "no:cacheprovider"],
-               tmp_path)
+    args = [sys.executable, "-m", "pytest", "--modcore-plugin", "obstacle",
+            "--modcore-expect-fail", "check_declaration=only to see an xpass", "-v", "-p", "no:cacheprovider"]
+    out = _run(args, tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "modcore[obstacle]::check_solution_respects_bounds PASSED" in out.stdout
-    assert "6 passed, 1 xpassed" in out.stdout
+    assert re.search(r"\d+ passed, 1 xpassed", out.stdout), out.stdout
+
+
+def test_in_strict_mode_an_expected_failure_that_passes_fails(tmp_path: Path) -> None:
+    out = _run([sys.executable, "-m", "pytest", "--modcore-plugin", "obstacle", "--modcore-strict",
+                "--modcore-expect-fail", "check_declaration=a stale entry", "-p", "no:cacheprovider",
+                "-k", "check_declaration"], tmp_path)
+    assert out.returncode == 1 and "XPASS(strict)" in out.stdout and "1 failed" in out.stdout, out.stdout
+    report = run_checks("obstacle", only=["check_declaration"], strict=True,
+                        expected_failed_checks={"check_declaration": "a stale entry"})
+    outcome = report.outcome("check_declaration")
+    assert outcome.result == "fail" and "remove the entry" in outcome.message and not report.ok
+
+
+def test_table_wraps_long_messages_instead_of_cutting_them() -> None:
+    words = " ".join(f"word{i}" for i in range(60)) + " THE-END"
+    report = SuiteReport("encoding", "probe", [CheckOutcome("check_probe", "fail", 0.5, words)])
+    for width in (60, 100, 200):
+        lines = report.table(width=width).splitlines()
+        assert all(len(line) <= max(width, 40 + 30) for line in lines), width
+        assert " ".join(" ".join(lines).split()).count("THE-END") == 1 and "..." not in "".join(lines)
 
 
 def test_pytest_plugin_refuses_an_unknown_name(tmp_path: Path) -> None:

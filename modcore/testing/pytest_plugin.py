@@ -9,8 +9,9 @@ Installed with modcore, it adds these options to every pytest run:
 ``--modcore-kind KIND``
     The kind, for a name registered under several kinds.
 ``--modcore-strict``
-    A skipped check fails unless it is expected (what CI runs); the same as
-    ``MODCORE_STRICT=1``, and it applies to ``parametrize_with_checks`` too.
+    A skipped check fails unless it is expected, and an expected failure that
+    passes fails too (the entry is stale: remove it); what CI runs.  The same
+    as ``MODCORE_STRICT=1``, and it applies to ``parametrize_with_checks`` too.
 ``--modcore-expect-fail CHECK=REASON``
     Mark a check as expected to fail (repeatable); a reason is required.
 
@@ -36,7 +37,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption("--modcore-kind", choices=KINDS, default=None,
                     help="plugin kind, for a name registered under several kinds")
     group.addoption("--modcore-strict", action="store_true", default=False,
-                    help="a skipped conformance check fails unless it is expected (CI)")
+                    help="a skipped conformance check fails unless it is expected, and so does an expected "
+                         "failure that passes (CI)")
     group.addoption("--modcore-expect-fail", action="append", default=[], metavar="CHECK=REASON",
                     help="mark a conformance check as expected to fail, with the reason (repeatable)")
     group.addoption("--modcore-with-tests", action="store_true", default=False,
@@ -86,7 +88,8 @@ class ModcoreSuite(pytest.Collector):
             item = ModcoreCheckItem.from_parent(self, name=check.name, subject=subject, check=check)
             item.add_marker(pytest.mark.modcore_check)
             if check.expected_reason:
-                item.add_marker(pytest.mark.xfail(reason=check.expected_reason, strict=False))
+                strict = bool(self.config.getoption("modcore_strict"))
+                item.add_marker(pytest.mark.xfail(reason=check.expected_reason, strict=strict))
             yield item
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import os
 import sys
+import textwrap
 import time
 import traceback
 from dataclasses import dataclass, field, replace
@@ -179,18 +180,20 @@ class SuiteReport:
         raise KeyError(f"no check {name!r} ran; ran: {', '.join(o.name for o in self.outcomes)}")
 
     def table(self, width: int = 100) -> str:
-        """A fixed-width table: check, result, seconds, message."""
+        """A table of check, result, seconds and message; long messages wrap under their column, never cut."""
         header = ("check", "result", "seconds", "message")
         name_w = max([len(header[0])] + [len(o.name) for o in self.outcomes])
         n = len(self.outcomes)
         lines = [f"{self.kind} {self.name!r}: {n} check{'' if n == 1 else 's'}", ""]
         lines.append(f"{header[0]:<{name_w}}  {header[1]:<6}  {header[2]:>7}  {header[3]}")
         lines.append(f"{'-' * name_w}  ------  -------  {'-' * 7}")
-        room = max(20, width - name_w - 19)
+        indent = " " * (name_w + 19)
+        room = max(40, width - len(indent))
         for o in self.outcomes:
-            message = " ".join(o.message.split())
-            message = message if len(message) <= room else message[: room - 3] + "..."
-            lines.append(f"{o.name:<{name_w}}  {o.result.upper():<6}  {o.seconds:7.2f}  {message}")
+            message = textwrap.wrap(" ".join(o.message.split()), room, break_long_words=False,
+                                    break_on_hyphens=False) or [""]
+            lines.append(f"{o.name:<{name_w}}  {o.result.upper():<6}  {o.seconds:7.2f}  {message[0]}")
+            lines += [indent + part for part in message[1:]]
         counts = {r: sum(o.result == r for o in self.outcomes) for r in ("pass", "fail", "skip", "xfail", "xpass")}
         summary = ", ".join(f"{n} {r}" for r, n in counts.items() if n)
         total = sum(o.seconds for o in self.outcomes)
@@ -209,6 +212,9 @@ def run_check(check: Check, subject: Subject, strict: bool = False) -> CheckOutc
         note = check.run(subject)
         result, message = ("xpass", f"passed though expected to fail ({check.expected_reason})") if \
             check.expected_reason else ("pass", note or "")
+        if result == "xpass" and strict:
+            result, message = "fail", (f"passed though expected_failed_checks says it fails "
+                                       f"({check.expected_reason}); in strict mode remove the entry")
     except CheckSkipped as exc:
         result, message = "skip", str(exc)
         if strict and not check.expected_reason:
@@ -279,7 +285,8 @@ def check_plugin(
         ``{check name: reason}`` (or a function of the subject returning it):
         these may fail (``xfail``) and, in strict mode, skip.
     strict
-        A skipped check fails unless it is expected (what CI does).
+        A skipped check fails unless it is expected, and an expected failure
+        that passes fails too (its entry is stale); what CI does.
     raise_on_failure
         Raise AssertionError listing every failed check; otherwise return the report.
     """
@@ -329,7 +336,8 @@ def parametrize_with_checks(
         returning it); those checks are marked ``xfail`` with the reason, and
         may skip in strict mode.
     strict
-        Make every unexpected skip fail; None leaves it to ``--modcore-strict``
+        Make every unexpected skip fail, and every expected failure that passes
+        (``xfail(strict=True)``); None leaves it to ``--modcore-strict``
         or the environment variable ``MODCORE_STRICT``.
     kind
         The plugin kind, for a name registered under several kinds.
@@ -342,7 +350,9 @@ def parametrize_with_checks(
         checks = expected_reasons(checks_for(subject), _expected(expected_failed_checks, subject))
         for check in checks:
             check = replace(check, strict=strict)
-            marks = [pytest.mark.xfail(reason=check.expected_reason, strict=False)] if check.expected_reason else []
+            xfail_strict = strict_mode() if strict is None else strict
+            marks = [pytest.mark.xfail(reason=check.expected_reason, strict=xfail_strict)] \
+                if check.expected_reason else []
             ident = check.name if len(subjects) == 1 else f"{subject.name}-{check.name}"
             params.append(pytest.param(subject, check, id=ident, marks=marks))
     return pytest.mark.parametrize("plugin, check", params)
