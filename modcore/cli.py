@@ -82,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="cost of a known solution: the model is cut to what can do as well (same optimum)")
     solve.add_argument("--polish", action="store_true", default=None,
                        help="re-solve the QP with the backend's binaries fixed (qpsolvers)")
+    solve.add_argument("--obstacle-model", metavar="NAME",
+                       help="the obstacle dynamics plugin that moves every obstacle (default obstacle)")
     solve.add_argument("--config", help="config TOML naming backend, encoding, slicing and options")
     solve.add_argument("--json", help="write the result JSON here")
     solve.add_argument("--plot", help="write a PNG figure here")
@@ -231,6 +233,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         reference_objective=args.reference_objective,
         polish=args.polish,
         objective_cap=args.objective_cap,
+        obstacle_model=args.obstacle_model,
     )
     scene = _load_scene(args.scene)
     for target in (args.json, args.plot):

@@ -21,6 +21,7 @@ kind::
                             # what can do at least as well (same optimum, tighter M)
     probe = false           # with a cap: fix the binaries the capped relaxation rules out
     probe_share = 0.2       # share of the time limit probing may take
+    obstacle_model = "obstacle"   # the ObstacleDynamics plugin that moves every obstacle
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
     [polish_options]        # passed to the polish backend, e.g. solver = "highs"
@@ -65,6 +66,7 @@ class SolveConfig:
     objective_cap: float | None = None
     probe: bool = False
     probe_share: float = 0.2
+    obstacle_model: str = "obstacle"  # modcore.dynamics.OBSTACLE_MODEL, the built-in eq. obs_dyn
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -79,7 +81,7 @@ _OPTION_TABLES = ("backend_options", "encoding_options", "slicing_options", "pol
 
 def validate_config(config: SolveConfig, source: str = "config") -> None:
     """Refuse values of the wrong type or range, naming the key."""
-    for key in ("backend", "encoding", "slicing", "polish_backend"):
+    for key in ("backend", "encoding", "slicing", "polish_backend", "obstacle_model"):
         value = getattr(config, key)
         if not isinstance(value, str) or not value:
             raise ConfigError(f"{source}: {key}: must be a plugin name, got {value!r}")

@@ -1,9 +1,15 @@
 """Discrete linear dynamics ``x_{k+1} = A x_k + B u_k`` for robots and obstacles.
 
 A dynamics plugin subclasses :class:`LinearDynamics` and says which state
-components are the pose (the path term of ``J_r``) and the position (the goal
-term and the collision constraints), and which bounds a scene puts on states
-and controls.  The model builder and the verifier use nothing else.
+components are the pose (the path term of ``J_r``), the position (the goal
+term and the collision constraints) and the velocity (bounded by the scene's
+``v_max``), and which bounds a scene puts on states and controls.  The model
+builder and the verifier use nothing else.
+
+It also declares the continuous-time model its steps discretise,
+``dx/dt = Ac x + Bc u`` (:meth:`LinearDynamics.continuous_matrices`), and how
+(``discretisation``: the exact zero-order hold by default), so that the
+conformance suite can integrate that model itself and compare.
 """
 
 from __future__ import annotations
@@ -16,6 +22,15 @@ import numpy as np
 from modcore.scene import ObstacleSpec, RobotSpec
 
 INF = np.inf
+
+ZERO_ORDER_HOLD = "zoh"
+"""Exact discretisation with ``u`` held over the step: ``A = e^(Ac tau)``, ``B = int_0^tau e^(Ac s) ds Bc``."""
+FORWARD_EULER = "euler"
+"""First-order discretisation: ``A = I + tau Ac``, ``B = tau Bc`` (not exact unless ``Ac^2 = 0`` and ``Ac Bc = 0``)."""
+DISCRETISATIONS = (ZERO_ORDER_HOLD, FORWARD_EULER)
+"""The discretisations a model may declare."""
+EXACT_DISCRETISATIONS = (ZERO_ORDER_HOLD,)
+"""Discretisations whose steps compose: two steps of ``tau/2`` with the same control are one of ``tau``."""
 
 
 class LinearDynamics(abc.ABC):
@@ -31,6 +46,17 @@ class LinearDynamics(abc.ABC):
         State components in the path term ``|p_{k+1} - p_k|^2``.
     position_indices
         The (x, y) state components: goal term and collision constraints.
+    velocity_indices
+        The state components that are velocities of the position (the
+        ones the continuous model integrates into it), bounded by the
+        scene's ``v_max``; empty for a model without velocity states.
+    discretisation
+        How ``matrices(tau)`` discretises :meth:`continuous_matrices`:
+        ``"zoh"`` (exact, zero-order hold; the default) or ``"euler"``.
+    spec_model
+        The model of the spec (``single_integrator``, ``double_integrator``,
+        ``obstacle``) this class implements, if any; the conformance suite
+        then compares its matrices with the spec's.
     """
 
     name: ClassVar[str]
@@ -39,6 +65,9 @@ class LinearDynamics(abc.ABC):
     control_names: ClassVar[tuple[str, ...]]
     pose_indices: ClassVar[tuple[int, ...]]
     position_indices: ClassVar[tuple[int, int]] = (0, 1)
+    velocity_indices: ClassVar[tuple[int, ...]] = ()
+    discretisation: ClassVar[str] = ZERO_ORDER_HOLD
+    spec_model: ClassVar[str | None] = None
     requires_modules: ClassVar[tuple[str, ...]] = ()
 
     @property
@@ -54,6 +83,19 @@ class LinearDynamics(abc.ABC):
     @abc.abstractmethod
     def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """The matrices ``(A, B)`` of one step of ``tau`` seconds."""
+
+    def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Ac, Bc)`` of the continuous model ``dx/dt = Ac x + Bc u`` that ``matrices`` discretises.
+
+        Override it: the conformance suite integrates this model finely and
+        compares the result with ``matrices(tau)`` (``discretisation`` says
+        which discretisation to expect).
+        """
+        raise NotImplementedError(
+            f"{type(self).__name__} declares no continuous model: define continuous_matrices() -> (Ac, Bc) "
+            "for dx/dt = Ac x + Bc u (u held over a step), and set `discretisation` if it is not the exact "
+            "zero-order hold"
+        )
 
     def step(self, state: np.ndarray, control: np.ndarray, tau: float) -> np.ndarray:
         """One step of the model: ``A x + B u``."""
@@ -90,7 +132,14 @@ class RobotDynamics(LinearDynamics):
 
 
 class ObstacleDynamics(LinearDynamics):
-    """Dynamics of a movable obstacle: bounds come from its ObstacleSpec."""
+    """Dynamics of a movable obstacle: bounds come from its ObstacleSpec.
+
+    The verifier and the result file hold every obstacle to the spec's
+    eq. obs_dyn on ``(x, y, theta)`` (``spec_model = "obstacle"``); the planner
+    uses the model its config's ``obstacle_model`` names.
+    """
+
+    spec_model: ClassVar[str | None] = "obstacle"
 
     @abc.abstractmethod
     def state_bounds(self, obstacle: ObstacleSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -106,4 +155,4 @@ class ObstacleDynamics(LinearDynamics):
 
 
 OBSTACLE_MODEL = "obstacle"
-"""Name of the dynamics plugin used for every obstacle."""
+"""Name of the built-in obstacle model (eq. obs_dyn), the default of the config key ``obstacle_model``."""

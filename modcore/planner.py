@@ -45,7 +45,7 @@ class Planner:
         self.backend: Backend = self._make("backend", self.config.backend, self.config.backend_options)
         self.encoding: CollisionEncoding = self._make("encoding", self.config.encoding, self.config.encoding_options)
         self.strategy: SlicingStrategy = self._make("slicing", self.config.slicing, self.config.slicing_options)
-        self.obstacle_dynamics = self._dynamics(OBSTACLE_MODEL, ObstacleDynamics)
+        self.obstacle_dynamics: ObstacleDynamics = self._obstacle_model(self.config.obstacle_model)
         self._other_backends: dict[str, Backend] = {}
         self._other_encodings: dict[str, CollisionEncoding] = {}
         self.polisher: Backend | None = (
@@ -71,6 +71,18 @@ class Planner:
         if not issubclass(cls, base):
             raise PluginError(f"dynamics {name!r} is a {cls.__name__}, not a {base.__name__}")
         return cls()
+
+    def _obstacle_model(self, name: str) -> ObstacleDynamics:
+        """The obstacle model the config names (``obstacle_model``, default ``obstacle``)."""
+        installed = self.registry.entries["dynamics"]
+        models = sorted(n for n, e in installed.items() if issubclass(e.cls, ObstacleDynamics))
+        entry = installed.get(name)
+        if entry is None or not issubclass(entry.cls, ObstacleDynamics):
+            what = "not installed" if entry is None else "a robot model, not an ObstacleDynamics"
+            default = "" if name == OBSTACLE_MODEL else f" (the built-in is {OBSTACLE_MODEL!r})"
+            raise PluginError(f"obstacle_model {name!r} is {what}; installed obstacle models: "
+                              f"{', '.join(models) or 'none'}{default}")
+        return self._dynamics(name, ObstacleDynamics)  # type: ignore[no-any-return]
 
     def robot_dynamics(self, scene: Scene) -> RobotDynamics:
         """The robot dynamics plugin the scene names (SceneError if unknown)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 import pytest
 
 from broken_plugins.backends import DropsIntegralityBackend, IgnoresTimeLimitBackend
+from broken_plugins import dynamics
 from broken_plugins.dynamics import StepMismatchDynamics
 from broken_plugins.encodings import ForgetsSideEncoding
 from broken_plugins.slicings import DropsStepSlicing
@@ -60,6 +61,38 @@ def test_dynamics_whose_step_disagrees_with_its_matrices_fails_the_step_check() 
     result, message = out["check_step_matches_matrices"]
     assert result == "fail" and "A x + B u" in message
     assert out["check_matrices_well_formed"][0] == "pass"
+
+
+@pytest.mark.parametrize("mutant, check, says, still_passes", [
+    (dynamics.TauSquaredDoubleIntegrator, "check_matches_continuous_model", "wrong power of tau",
+     "check_bounds_follow_scene"),
+    (dynamics.HalfTauDoubleIntegrator, "check_steps_compose", "one step of 0.1 s", "check_matrices_well_formed"),
+    (dynamics.EulerAsExactDoubleIntegrator, "check_matches_continuous_model", "discretisation = 'euler'",
+     "check_bounds_follow_scene"),
+    (dynamics.UndeclaredVelocityDoubleIntegrator, "check_matches_continuous_model", "(2, 3) (vx, vy)",
+     "check_solution_respects_bounds"),
+    (dynamics.IgnoresVMaxDoubleIntegrator, "check_bounds_follow_scene", "the model ignores v_max",
+     "check_matches_spec_model"),
+    (dynamics.IgnoresVMaxDoubleIntegrator, "check_solution_respects_bounds", "> v_max = 0.6", "check_steps_compose"),
+    (dynamics.MarginControlsSingleIntegrator, "check_bounds_follow_scene", "0.9 x u_max, narrower",
+     "check_solution_respects_bounds"),
+    (dynamics.SlackControlsSingleIntegrator, "check_solution_respects_bounds", "> u_max = 1",
+     "check_matches_spec_model"),
+    (dynamics.SwappedLimitsDoubleIntegrator, "check_bounds_follow_scene", "u_max and v_max are swapped",
+     "check_matches_continuous_model"),
+    (dynamics.SwappedBoxSingleIntegrator, "check_bounds_follow_scene", "x and y of the position box are swapped",
+     "check_solution_respects_bounds"),
+    (dynamics.SymmetricSBoundsObstacle, "check_solution_respects_bounds", "s_y leaves its scene bounds [0, 0.6]",
+     "check_matches_spec_model"),
+    (dynamics.ThetaOutOfPathSingleIntegrator, "check_matches_spec_model", "path term is (0, 1, 2)",
+     "check_solution_respects_bounds"),
+], ids=lambda v: v.name if isinstance(v, type) else None)
+def test_dynamics_mutant_fails_its_check_naming_the_cause(mutant: type, check: str, says: str,
+                                                          still_passes: str) -> None:
+    out = _outcomes(mutant, check, still_passes)
+    result, message = out[check]
+    assert result == "fail" and says in message, message
+    assert out[still_passes][0] == "pass", out[still_passes][1]
 
 
 def test_check_plugin_raises_an_assertion_naming_the_failed_checks() -> None:

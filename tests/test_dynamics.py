@@ -1,14 +1,28 @@
-"""The built-in dynamics plugins: the paper's two robot models and the obstacle model."""
+"""The built-in dynamics plugins (the paper's two robot models and the obstacle model), their declared
+continuous models, and the config key ``obstacle_model`` that lets a third party supply the obstacle model."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from conftest import make_obstacle, make_robot
-from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
-from modcore.errors import SceneError
+from conftest import make_obstacle, make_robot, push_scene
+from modcore.config import SolveConfig, config_from_dict
+from modcore.dynamics import (
+    FORWARD_EULER,
+    OBSTACLE_MODEL,
+    ZERO_ORDER_HOLD,
+    LinearDynamics,
+    ObstacleDynamics,
+    RobotDynamics,
+)
+from modcore.errors import ConfigError, PluginError, SceneError
+from modcore.planner import Planner
 from modcore.plugin import default_registry
+from modcore.testing import as_subject, checks_dynamics, checks_for, run_checks
+from modcore.testing.checks_dynamics import integrate_held_control, spec_model_of
+from modcore.testing.harness import registry_with
+from modcore_plugins.standard_dynamics import DoubleIntegrator, ObstacleModel, SingleIntegrator
 
 
 def _dynamics(name: str):  # type: ignore[no-untyped-def]
@@ -165,3 +179,184 @@ def test_fixed_obstacle() -> None:
     slo, shi = model.control_bounds(fixed)
     assert np.all(slo == 0) and np.all(shi == 0)
     assert not make_obstacle(s_max=0.0, s_bounds={"y": (-0.1, 0.0)}).is_fixed
+
+
+# ---- the continuous model each built-in declares ---------------------------------------------
+
+
+def test_builtins_declare_their_continuous_model_velocities_and_spec() -> None:
+    single, double, obstacle = (_dynamics(n) for n in ("single_integrator", "double_integrator", OBSTACLE_MODEL))
+    ac, bc = single.continuous_matrices()
+    np.testing.assert_array_equal(ac, np.zeros((3, 3)))
+    np.testing.assert_array_equal(bc, np.eye(3))
+    ac, bc = double.continuous_matrices()
+    assert ac[0, 2] == ac[1, 3] == 1 and np.count_nonzero(ac) == 2  # dp/dt = v
+    assert bc[2, 0] == bc[3, 1] == 1 and np.count_nonzero(bc) == 2  # dv/dt = a
+    assert tuple(single.velocity_indices) == () and tuple(double.velocity_indices) == (2, 3)
+    assert tuple(obstacle.velocity_indices) == ()
+    for model in (single, double, obstacle):
+        assert model.discretisation == ZERO_ORDER_HOLD
+    assert (single.spec_model, double.spec_model, obstacle.spec_model) == (
+        "single_integrator", "double_integrator", OBSTACLE_MODEL)
+
+
+def test_a_model_without_a_continuous_model_says_what_to_declare() -> None:
+    class Bare(SingleIntegrator):
+        name = "bare"
+
+        def continuous_matrices(self):  # type: ignore[no-untyped-def]
+            return LinearDynamics.continuous_matrices(self)
+
+    with pytest.raises(NotImplementedError, match="continuous_matrices"):
+        Bare().continuous_matrices()
+    outcome = run_checks(Bare, only=["check_matches_continuous_model"]).outcome("check_matches_continuous_model")
+    assert outcome.result == "fail" and "declares no continuous model" in outcome.message
+
+
+def test_rk4_integration_matches_a_closed_form_with_drag() -> None:
+    # dv/dt = -c v + a, dp/dt = v: A and B in closed form, independent of the RK4 in the suite
+    c, tau = 0.8, 1.7
+    ac = np.array([[0.0, 1.0], [0.0, -c]])
+    bc = np.array([[0.0], [1.0]])
+    e = np.exp(-c * tau)
+    a_exact = np.array([[1.0, (1 - e) / c], [0.0, e]])
+    b_exact = np.array([[(tau - (1 - e) / c) / c], [(1 - e) / c]])
+    a, b = integrate_held_control(ac, bc, tau)
+    np.testing.assert_allclose(a, a_exact, atol=1e-12)
+    np.testing.assert_allclose(b, b_exact, atol=1e-12)
+
+
+class DragDoubleIntegrator(DoubleIntegrator):
+    """A third-party robot model with linear drag, discretised exactly with the matrix exponential."""
+
+    name = "drag_double_integrator"
+    description = "position and velocity with linear drag 0.5 1/s"
+    spec_model = None
+    DRAG = 0.5
+
+    def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        ac, bc = super().continuous_matrices()
+        ac[2, 2] = ac[3, 3] = -self.DRAG
+        return ac, bc
+
+    def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        from scipy.linalg import expm
+
+        ac, bc = self.continuous_matrices()
+        m = np.zeros((6, 6))
+        m[:4, :4], m[:4, 4:] = ac, bc
+        flow = expm(m * tau)
+        return flow[:4, :4], flow[:4, 4:]
+
+
+class EulerDoubleIntegrator(DoubleIntegrator):
+    """A third-party first-order model that says so: forward Euler of the double integrator."""
+
+    name = "euler_double_integrator"
+    description = "double integrator stepped by forward Euler"
+    discretisation = FORWARD_EULER
+    spec_model = None
+
+    def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        ac, bc = self.continuous_matrices()
+        return np.eye(4) + tau * ac, tau * bc
+
+
+def test_an_exact_model_that_is_not_an_integrator_passes_the_step_checks() -> None:
+    report = run_checks(DragDoubleIntegrator, only=["check_matches_continuous_model", "check_steps_compose",
+                                                   "check_bounds_follow_scene"])
+    assert report.ok, report.failure_text()
+    assert "check_matches_spec_model" not in {c.base_name for c in checks_for(DragDoubleIntegrator)}
+
+
+def test_a_declared_euler_model_is_held_to_euler_and_not_to_composition() -> None:
+    names = {c.base_name for c in checks_for(EulerDoubleIntegrator)}
+    assert "check_matches_continuous_model" in names and "check_steps_compose" not in names
+    report = run_checks(EulerDoubleIntegrator, only=["check_matches_continuous_model"])
+    assert report.ok, report.failure_text()
+    assert "euler" in report.outcomes[0].message
+
+
+def test_every_obstacle_model_is_held_to_the_spec() -> None:
+    class Renamed(ObstacleModel):
+        name = "renamed_obstacle"
+
+    assert spec_model_of(Renamed) == OBSTACLE_MODEL
+    assert "check_matches_spec_model" in {c.base_name for c in checks_for(Renamed)}
+
+
+# ---- the probe scene presses on every bound -----------------------------------------------------
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("model", ["single_integrator", "double_integrator"])
+def test_the_probe_optimum_presses_on_the_bounds(model: str) -> None:
+    solve = checks_dynamics._probe_solve(as_subject(model, "dynamics"))
+    traj, robot = solve.trajectory, solve.scene.robot
+    assert traj is not None and solve.verification is not None and solve.verification.ok
+    assert np.max(np.abs(traj.controls)) == pytest.approx(robot.u_max, abs=1e-6)
+    assert np.min(traj.robot[:, 1]) == pytest.approx(-0.4, abs=1e-6)  # passes below, on the box
+    if model == "double_integrator":
+        assert np.max(np.abs(traj.robot[:, 2:])) == pytest.approx(robot.v_max, abs=1e-6)
+    shift = traj.obstacles[0, -1, :2] - traj.obstacles[0, 0, :2]
+    assert shift[1] == pytest.approx(0.15, abs=2e-3)  # up, the one way it may move; down would cost 0.05
+    assert np.min(traj.velocities[0][:, 1]) >= -1e-9
+
+
+# ---- third-party obstacle models: the config key obstacle_model -----------------------------------
+
+
+class ThirdPartyObstacle(ObstacleModel):
+    """The spec's obstacle model written again by someone else, under its own name."""
+
+    name = "third_party_obstacle"
+    description = "eq. obs_dyn, reimplemented"
+    calls = 0
+
+    def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        type(self).calls += 1
+        return np.eye(3), np.diag([tau, tau, tau])
+
+
+def test_config_names_the_obstacle_model_default_the_builtin() -> None:
+    assert SolveConfig().obstacle_model == OBSTACLE_MODEL
+    assert config_from_dict({"obstacle-model": "third_party_obstacle"}).obstacle_model == "third_party_obstacle"
+    with pytest.raises(ConfigError, match="obstacle_model"):
+        SolveConfig(obstacle_model="")
+
+
+def test_planner_uses_the_obstacle_model_the_config_names() -> None:
+    registry = registry_with(as_subject(ThirdPartyObstacle))
+    planner = Planner(SolveConfig(obstacle_model="third_party_obstacle"), registry)
+    assert type(planner.obstacle_dynamics) is ThirdPartyObstacle
+    before = ThirdPartyObstacle.calls
+    built = planner.build(push_scene())
+    assert built.obstacle_dynamics is planner.obstacle_dynamics and ThirdPartyObstacle.calls > before
+    assert type(Planner(SolveConfig(), registry).obstacle_dynamics).__name__ == "ObstacleModel"
+
+
+def test_an_unknown_obstacle_model_is_refused_naming_the_installed_ones() -> None:
+    registry = registry_with(as_subject(ThirdPartyObstacle))
+    with pytest.raises(PluginError, match=r"obstacle_model 'nope' is not installed; installed obstacle models: "
+                                          r"obstacle, third_party_obstacle"):
+        Planner(SolveConfig(obstacle_model="nope"), registry)
+    with pytest.raises(PluginError, match="'single_integrator' is a robot model, not an ObstacleDynamics"):
+        Planner(SolveConfig(obstacle_model="single_integrator"), registry)
+
+
+def test_cli_obstacle_model_flag(valid_scene_file, capsys) -> None:  # type: ignore[no-untyped-def]
+    from modcore.cli import main
+
+    assert main(["solve", str(valid_scene_file), "--obstacle-model", "nope", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "obstacle_model 'nope' is not installed; installed obstacle models: obstacle" in err
+
+
+@pytest.mark.solver
+def test_a_third_party_obstacle_model_is_checked_under_its_own_name() -> None:
+    subject = as_subject(ThirdPartyObstacle)
+    _, obstacles, _ = checks_dynamics.planner_models(subject)
+    assert type(obstacles) is ThirdPartyObstacle
+    report = run_checks(ThirdPartyObstacle, strict=True)
+    assert report.ok, report.failure_text()
+    assert "check_matches_spec_model" in {o.name for o in report.outcomes}

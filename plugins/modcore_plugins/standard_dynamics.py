@@ -26,6 +26,11 @@ class SingleIntegrator(RobotDynamics):
     state_names = ("x", "y", "theta")
     control_names = ("ux", "uy", "utheta")
     pose_indices = (0, 1, 2)
+    spec_model = "single_integrator"
+
+    def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``dq/dt = u``."""
+        return np.zeros((3, 3)), np.eye(3)
 
     def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         return np.eye(3), tau * np.eye(3)
@@ -49,6 +54,16 @@ class DoubleIntegrator(RobotDynamics):
     state_names = ("x", "y", "vx", "vy")
     control_names = ("ax", "ay")
     pose_indices = (0, 1)
+    velocity_indices = (2, 3)
+    spec_model = "double_integrator"
+
+    def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``dp/dt = v``, ``dv/dt = a``."""
+        ac = np.zeros((4, 4))
+        ac[0, 2] = ac[1, 3] = 1.0
+        bc = np.zeros((4, 2))
+        bc[2, 0] = bc[3, 1] = 1.0
+        return ac, bc
 
     def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         a = np.eye(4)
@@ -73,6 +88,11 @@ class ObstacleModel(ObstacleDynamics):
     state_names = AXES
     control_names = ("sx", "sy", "stheta")
     pose_indices = (0, 1, 2)
+    spec_model = OBSTACLE_MODEL
+
+    def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``do/dt = s``."""
+        return np.zeros((3, 3)), np.eye(3)
 
     def matrices(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         return np.eye(3), tau * np.eye(3)
