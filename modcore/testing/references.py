@@ -343,14 +343,20 @@ def stand_still_result(scene: Scene, state_dim: int = 3, control_dim: int = 3) -
 
 
 def dynamics_probe_scene(model: str) -> Scene:
-    """A short scene for robot model ``model``: a boxed corridor whose one obstacle must move.
+    """A short scene for robot model ``model``: a boxed corridor whose one obstacle must move, every bound active.
 
-    The robot (radius 0.2, ``|u| <= 1``, ``|v| <= 1`` where the model has a
-    velocity) drives from ``(0, 0)`` to ``(2.5, 0)`` in ``|y| <= 0.4``; the
-    obstacle (radius 0.3) at ``(1.25, 0.05)`` has a position box and one-way
-    velocity bounds, so the solve exercises every kind of bound.
+    The robot (radius 0.2, ``|u| <= 1``, ``|v| <= 0.6`` where the model has a
+    velocity) drives from ``(0, 0)`` towards ``(6, 0)`` in ``|y| <= 0.4``, a
+    goal too far for the 4 s horizon, so the optimum saturates the controls
+    (single integrator: ``ux = 1`` at every step) or the velocity (double
+    integrator: ``vx = 0.6`` from step 3 on, ``ax = 1`` at the start), and
+    passes the obstacle at ``y = -0.4``, on the position box.  The obstacle
+    (radius 0.3) at ``(1.25, -0.05)`` may only move up (``s_bounds.y = [0,
+    0.6]``): it moves up by 0.15 where moving down by 0.05 (the robot
+    passing above) would be cheaper.  A model that widens or ignores any of
+    these bounds gets a different optimum that leaves the scene's bounds.
     """
-    robot = RobotSpec(model, 0.2, (0.0, 0.0), (2.5, 0.0), 1.0, bounds={"x": (-0.5, 3.0), "y": (-0.4, 0.4)}, v_max=1.0)
-    obstacle = ObstacleSpec("P", (1.25, 0.05), 0.3, 0.6, s_bounds={"x": (-0.2, 0.2), "y": (0.0, 0.6)},
-                            bounds={"x": (1.0, 1.5), "y": (0.0, 1.0)})
+    robot = RobotSpec(model, 0.2, (0.0, 0.0), (6.0, 0.0), 1.0, bounds={"x": (-0.5, 5.0), "y": (-0.4, 0.4)}, v_max=0.6)
+    obstacle = ObstacleSpec("P", (1.25, -0.05), 0.3, 0.6, s_bounds={"x": (-0.2, 0.2), "y": (0.0, 0.6)},
+                            bounds={"x": (1.0, 1.5), "y": (-0.1, 1.0)})
     return Scene(f"dynamics_probe_{model}", 9, 0.5, robot, (obstacle,))
