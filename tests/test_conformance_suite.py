@@ -68,7 +68,9 @@ def test_checks_are_chosen_by_kind_and_capabilities() -> None:
     assert "check_refuses_outside_capabilities" in qp and "check_accepts_warm_start" not in qp
     assert "check_reaches_optimum[fig2_small]" in scip and "check_reports_infeasible" in scip
     assert "check_matches_spec_model" in [c.name for c in checks_for("double_integrator")]
-    assert "check_matches_spec_model" not in [c.name for c in checks_for(StepMismatchDynamics)]
+    assert "check_matches_spec_model" in [c.name for c in checks_for(StepMismatchDynamics)]  # inherits spec_model
+    own = type("OwnModel", (SingleIntegrator,), {"name": "own_model", "spec_model": None})
+    assert "check_matches_spec_model" not in [c.name for c in checks_for(own)]
     assert len(set(scip)) == len(scip)
 
 
@@ -128,9 +130,9 @@ def test_conformance(plugin, check):
 @pytest.mark.parametrize(
     ("strict", "expected", "summary"),
     [
-        (False, {}, "2 passed, 4 skipped"),
-        (True, {}, "4 failed, 2 passed"),
-        (True, {"check_step_matches_matrices": "module not installed on CI"}, "3 failed, 2 passed, 1 skipped"),
+        (False, {}, "2 passed, 8 skipped"),
+        (True, {}, "8 failed, 2 passed"),
+        (True, {"check_step_matches_matrices": "module not installed on CI"}, "7 failed, 2 passed, 1 skipped"),
     ],
 )
 def test_a_skip_fails_in_strict_mode_unless_listed(tmp_path: Path, strict: bool, expected: dict, summary: str) -> None:
@@ -180,10 +182,10 @@ def test_cli_check_prints_a_table_and_exits_0(tmp_path: Path) -> None:
     out = _run([str(MODCORE), "check", "single_integrator"], tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     lines = out.stdout.splitlines()
-    assert lines[0] == "dynamics 'single_integrator': 7 checks"
+    assert lines[0] == "dynamics 'single_integrator': 10 checks"
     assert lines[2].split() == ["check", "result", "seconds", "message"]
     assert any(line.startswith("check_step_matches_matrices") and " PASS " in line for line in lines)
-    assert lines[-1].startswith("PASSED: 7 pass")
+    assert lines[-1].startswith("PASSED: 10 pass")
 
 
 def test_cli_check_exits_1_on_a_failed_check(extra_registry, capsys) -> None:  # type: ignore[no-untyped-def]
