@@ -59,7 +59,7 @@ TAUS = (0.1, 0.5, 1.0)
 WELL_FORMED_TAUS = (0.05, 0.1, 0.25, 0.5, 1.0, 2.0)
 """Step lengths at which the matrices must be finite and shaped."""
 INTEGRATION_TAUS = (0.1, 0.5, 1.0, 2.0)
-"""Step lengths of the comparison with the continuous model (``tau^2 = tau`` at 1, ``tau^2/2 = tau`` at 2: several are needed)."""
+"""Step lengths of the comparison with the continuous model (several: ``tau^2 = tau`` at 1, ``tau^2/2 = tau`` at 2)."""
 COMPOSITION_SPLITS = ((0.05, 0.05), (0.25, 0.25), (0.5, 0.5), (0.2, 0.3), (0.3, 0.7))
 """``(t1, t2)``: a step of ``t1`` then one of ``t2`` must equal one of ``t1 + t2``."""
 MATRIX_TOLERANCE = 1e-8
@@ -273,14 +273,16 @@ def check_matches_spec_model(subject: Subject) -> str:
         assert isinstance(dyn, ObstacleDynamics), f"only an ObstacleDynamics can implement the spec's {spec!r}"
         assert dyn.state_dim == 3 and dyn.control_dim == 3, (
             f"an obstacle model has the state (x, y, theta) and the velocity (sx, sy, stheta) of eq. obs_dyn "
-            f"(the result file and the verifier read them so), got {dyn.state_dim} states and {dyn.control_dim} controls"
+            f"(the result file and the verifier read them so), got {dyn.state_dim} states and "
+            f"{dyn.control_dim} controls"
         )
         pose, position = (0, 1, 2), (0, 1)
     else:
         assert isinstance(dyn, RobotDynamics), f"only a RobotDynamics can implement the spec's {spec!r}"
         reference = spec_robot_model(spec, 1.0)
         pose, position = reference.pose, reference.position
-    layout = {"pose_indices": (tuple(dyn.pose_indices), pose), "position_indices": (tuple(dyn.position_indices), position),
+    layout = {"pose_indices": (tuple(dyn.pose_indices), pose),
+              "position_indices": (tuple(dyn.position_indices), position),
               "velocity_indices": (tuple(getattr(dyn, "velocity_indices", ())), SPEC_VELOCITIES[spec])}
     for label, (got, wanted) in layout.items():
         what = {"pose_indices": "path term", "position_indices": "goal term and separation",
@@ -440,10 +442,9 @@ def _case_problems(dyn: LinearDynamics, case: _Case) -> tuple[list[str], list[st
     assert lo.shape == hi.shape == (nx,), f"{case.label}: state_bounds must be two arrays of shape ({nx},)"
     assert ulo.shape == uhi.shape == (nu,), f"{case.label}: control_bounds must be two arrays of shape ({nu},)"
     hints: list[str] = []
-    if isinstance(dyn, RobotDynamics):
-        want_lo, want_hi, rules, want_ulo, want_uhi, control_rules = _expected_robot_bounds(dyn, case.spec)  # type: ignore[arg-type]
-    else:
-        want_lo, want_hi, rules, want_ulo, want_uhi, control_rules = _expected_obstacle_bounds(case.spec)  # type: ignore[arg-type]
+    expected = (_expected_robot_bounds(dyn, case.spec) if isinstance(dyn, RobotDynamics)  # type: ignore[arg-type]
+                else _expected_obstacle_bounds(case.spec))  # type: ignore[arg-type]
+    want_lo, want_hi, rules, want_ulo, want_uhi, control_rules = expected
     problems = _compare(dyn.state_names, (lo, hi), (want_lo, want_hi), rules)
     problems += _compare(dyn.control_names, (ulo, uhi), (want_ulo, want_uhi), control_rules)
     if problems and isinstance(dyn, RobotDynamics):
@@ -458,7 +459,7 @@ def _case_problems(dyn: LinearDynamics, case: _Case) -> tuple[list[str], list[st
 
 
 def check_bounds_follow_scene(subject: Subject) -> str:
-    """Every state and control bound is exactly what the scene says, component by component, on 3 robots or obstacles."""
+    """Every state and control bound is exactly the scene's, component by component, on 3 robots or 3 obstacles."""
     dyn = subject.make()
     problems = _layout_problems(dyn)
     assert not problems, problems[0]
