@@ -63,6 +63,12 @@ class SlicingStrategy(Configurable, abc.ABC):
     description: ClassVar[str] = ""
     requires_modules: ClassVar[tuple[str, ...]] = ()
     needs_warm_start: ClassVar[bool] = False
+    epsilon_bounded: ClassVar[bool] = True
+    """True: the strategy keeps the paper's observed bound ``epsilon = (J^s - J*) / J* < m``
+    (section "Horizon Slicing": ``delta_max < J*``), which the conformance suite checks on
+    its references (``check_epsilon_within_bound``).  A heuristic that does not promise it
+    (e.g. windows that plan without looking at the goal) declares False, and the check is
+    not run."""
 
     @classmethod
     def kind(cls) -> str:

@@ -13,8 +13,23 @@ from broken_plugins.backends import DropsIntegralityBackend, IgnoresTimeLimitBac
 from broken_plugins import dynamics
 from broken_plugins.dynamics import StepMismatchDynamics
 from broken_plugins.encodings import ForgetsSideEncoding
-from broken_plugins.slicings import DropsStepSlicing
-from modcore.testing import check_plugin, run_checks
+from broken_plugins.slicings import (
+    AlwaysSlicesSlicing,
+    DropsStepSlicing,
+    NoGoalTrackingSlicing,
+    ObstaclesResetSlicing,
+    RebuildsObstaclesSlicing,
+    RecedingLoop,
+    ReportsOptimalSlicing,
+    RestartsFromWindowStartSlicing,
+    StartsAtSolvedEndSlicing,
+    StartsOneStepEarlySlicing,
+    StartsOneStepLateSlicing,
+    WholeLimitPerWindowSlicing,
+    WindowLoop,
+)
+from modcore.testing import as_subject, check_plugin, checks_for, run_checks
+from modcore.testing import checks_slicing
 
 pytestmark = pytest.mark.solver
 
@@ -54,6 +69,72 @@ def test_slicing_that_drops_a_step_fails_the_joined_trajectory_check() -> None:
     result, message = out["check_joined_trajectory_verified"]
     assert result == "fail" and "corridor_small, m = 2" in message
     assert out["check_one_slice_equals_unsliced"][0] == "pass"
+
+
+def test_the_base_of_the_broken_slicings_passes_every_check() -> None:
+    """The slicing mutants fail by their faults: the hand-written loop they override passes strictly."""
+    report = run_checks(WindowLoop, strict=True)
+    assert report.ok, report.failure_text()
+    assert {o.name for o in report.outcomes} >= {"check_windows_continue", "check_windows_keep_the_scene",
+                                                 "check_epsilon_within_bound", "check_shares_time_limit"}
+    assert "3 windows given 1, 1, 1 s" in report.outcome("check_shares_time_limit").message
+    receding = _outcomes(RecedingLoop, "check_windows_continue")["check_windows_continue"]
+    assert receding[0] == "pass" and "free_path m=10: 9 windows" in receding[1]
+
+
+def test_obstacles_that_lose_their_displacements_pass_the_verifier_but_not_continuity() -> None:
+    """The issue's gap: on fig2_small the joined trajectory verifies, yet window 2 starts the obstacles over."""
+    subject = as_subject(ObstaclesResetSlicing)
+    case = (("fig2_small", 2),)
+    assert checks_slicing.check_joined_trajectory_verified(subject, cases=case)
+    with pytest.raises(AssertionError, match="displacements are lost between windows") as caught:
+        checks_slicing.check_windows_continue(subject, cases=case)
+    assert "window 2 starts neither from the scene's start" in str(caught.value)
+    assert "its robot starts at window 1's step 6" in str(caught.value)
+
+
+@pytest.mark.parametrize("mutant, seen", [
+    (StartsAtSolvedEndSlicing, "starts at step 8 (window 1's step 8 (its last state, the end of the solved window))"),
+    (StartsOneStepEarlySlicing, "kept parts only up to step 4 (window 1 from step 0); no window starts at step 4: "
+                                "window 2 starts at step 3"),
+    (StartsOneStepLateSlicing, "window 2 (8 states) starts at step 5"),
+    (RestartsFromWindowStartSlicing, "no window starts at step 6: window 2 starts at the scene's start (step 0)"),
+])
+def test_a_window_started_in_the_wrong_place_is_named(mutant: type, seen: str) -> None:
+    result, message = _outcomes(mutant, "check_windows_continue")["check_windows_continue"]
+    assert result == "fail" and seen in message, message
+    assert "kept part ended" in message
+
+
+def test_no_goal_tracking_breaks_the_epsilon_bound_and_is_named_as_the_cause() -> None:
+    out = _outcomes(NoGoalTrackingSlicing, "check_epsilon_within_bound", "check_windows_continue")
+    result, message = out["check_epsilon_within_bound"]
+    assert result == "fail" and "corridor_small, m = 2: epsilon = 6.3" in message and "is not below m = 2" in message
+    assert "weights.alpha_re = 0 (the scene's 10)" in message
+    assert out["check_windows_continue"][0] == "pass"  # its windows do start in the right places
+
+
+def test_a_strategy_may_declare_its_epsilon_unbounded() -> None:
+    class Unbounded(NoGoalTrackingSlicing):
+        name = "broken_unbounded"
+        epsilon_bounded = False
+
+    assert "check_epsilon_within_bound" in {c.name for c in checks_for(NoGoalTrackingSlicing)}
+    assert "check_epsilon_within_bound" not in {c.name for c in checks_for(Unbounded)}
+
+
+def test_sliced_m_1_status_and_epsilon_faults_are_named() -> None:
+    result, message = _outcomes(AlwaysSlicesSlicing, "check_one_slice_equals_unsliced")["check_one_slice_equals_unsliced"]
+    assert result == "fail" and "no window was the whole scene (T = 11)" in message and "6, 6 states" in message
+    result, message = _outcomes(ReportsOptimalSlicing, "check_not_below_optimum")["check_not_below_optimum"]
+    assert result == "fail" and "one_obstacle, m = 2: reported optimal" in message
+    result, message = _outcomes(RebuildsObstaclesSlicing, "check_windows_keep_the_scene")["check_windows_keep_the_scene"]
+    assert result == "fail" and "obstacle A: velocity bounds x (-1, 1), y (-1, 1) (the scene's x (0, 0), y (-1, 0))" in message
+
+
+def test_a_window_given_the_whole_limit_is_named() -> None:
+    result, message = _outcomes(WholeLimitPerWindowSlicing, "check_shares_time_limit")["check_shares_time_limit"]
+    assert result == "fail" and "window 2 of 3 was given time_limit = 3 s when 0 s of the overall 3 s were left" in message
 
 
 def test_dynamics_whose_step_disagrees_with_its_matrices_fails_the_step_check() -> None:
