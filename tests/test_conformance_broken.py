@@ -12,7 +12,20 @@ import pytest
 from broken_plugins.backends import DropsIntegralityBackend, IgnoresTimeLimitBackend
 from broken_plugins import dynamics
 from broken_plugins.dynamics import StepMismatchDynamics
-from broken_plugins.encodings import ForgetsSideEncoding
+from broken_plugins.encodings import (
+    CappedBigMEncoding,
+    EveryOtherStepEncoding,
+    ForgetsSideEncoding,
+    MiscountsRowsEncoding,
+    OneSizeEncoding,
+    PaperBigM,
+    SceneBoxBigMEncoding,
+    SegmentMissesLastTransitionEncoding,
+    SizesByNameEncoding,
+    SkipsLastStepEncoding,
+    StaleBigMEncoding,
+    StricterInfeasibleEncoding,
+)
 from broken_plugins.slicings import (
     AlwaysSlicesSlicing,
     DropsStepSlicing,
@@ -62,6 +75,73 @@ def test_encoding_that_forgets_a_side_loses_feasible_points() -> None:
     assert result == "fail" and "fixed_obstacle:" in message and "cuts off feasible points" in message
     assert "fixed_obstacle_mirrored:" not in message  # passing above is still allowed
     assert out["check_separation_on_random_scenes"][0] == "pass"  # what it returns is separated
+
+
+def test_the_base_of_the_broken_encodings_passes_every_check() -> None:
+    """The mutants' faults, not the way they are written, make them fail: their correct base passes strictly."""
+    report = run_checks(PaperBigM, strict=True)
+    assert report.ok, report.failure_text()
+    assert len(report.outcomes) >= 14
+
+
+@pytest.mark.parametrize("mutant", [OneSizeEncoding, SizesByNameEncoding])
+def test_sizes_paired_wrongly_fail_on_mixed_sizes_alone(mutant: type) -> None:
+    control = "check_loses_no_feasible_point" if mutant is OneSizeEncoding else "check_exact_on_reference[corridor_small]"
+    out = _outcomes(mutant, "check_exact_on_reference[mixed_sizes]", control)
+    result, message = out["check_exact_on_reference[mixed_sizes]"]
+    assert result == "fail" and message.startswith("mixed_sizes: expected J* = 3.66325331")
+    assert "got J = " in message and "below the optimum" in message and "overlaps obstacle" in message
+    assert "cuts off" not in message  # the hint names the cause seen (J < J*), not the other one
+    assert out[control][0] == "pass"  # one obstacle, or names in sorted order: right
+
+
+def test_capped_m_fails_where_the_optimum_needs_m_above_15_only() -> None:
+    out = _outcomes(CappedBigMEncoding, "check_exact_on_reference[large_m]", "check_exact_on_reference[last_step]")
+    result, message = out["check_exact_on_reference[large_m]"]
+    assert result == "fail" and "above the optimum" in message and "cuts off feasible points" in message
+    assert "an M too small" in message
+    assert out["check_exact_on_reference[last_step]"][0] == "pass"
+
+
+def test_a_step_left_out_is_caught_by_the_reference_that_step_decides() -> None:
+    last, middle = "check_exact_on_reference[last_step]", "check_exact_on_reference[middle_step]"
+    out = _outcomes(SkipsLastStepEncoding, last, middle)
+    assert out[last][0] == "fail" and "overlaps obstacle 'G' at step 11" in out[last][1]
+    assert out[middle][0] == "pass"
+    out = _outcomes(EveryOtherStepEncoding, last, middle)
+    assert out[middle][0] == "fail" and "overlaps obstacle 'M' at step 6" in out[middle][1]
+    assert out[last][0] == "pass"  # steps 1, 3, ..., 11: the last one is kept
+
+
+def test_never_below_optimum_fails_when_no_case_has_a_solution() -> None:
+    out = _outcomes(StricterInfeasibleEncoding, "check_never_below_optimum")
+    result, message = out["check_never_below_optimum"]
+    assert result == "fail" and "status infeasible" in message and "standing still is feasible" in message
+
+
+def test_never_below_optimum_fails_a_stricter_encoding_that_admits_overlap() -> None:
+    out = _outcomes(SegmentMissesLastTransitionEncoding, "check_never_below_optimum")
+    result, message = out["check_never_below_optimum"]
+    assert result == "fail" and "last_step: expected J >= J* = 1.065469062" in message
+    assert "overlaps obstacle 'G' at step 11" in message
+
+
+def test_state_kept_between_encodes_is_caught_without_a_solve() -> None:
+    out = _outcomes(StaleBigMEncoding, "check_no_state_between_encodes", "check_exact_on_reference[last_step]")
+    result, message = out["check_no_state_between_encodes"]
+    assert result == "fail" and "fig2_small" in message and "instead of" in message and "keep nothing on self" in message
+    assert out["check_exact_on_reference[last_step]"][0] == "pass"  # each solve makes a fresh instance
+
+
+def test_model_checks_name_what_they_found() -> None:
+    out = _outcomes(MiscountsRowsEncoding, "check_reports_counts", "check_model_well_formed")
+    assert out["check_reports_counts"] == ("fail", out["check_reports_counts"][1])
+    assert "reports 192 rows but added 240" in out["check_reports_counts"][1]
+    assert out["check_model_well_formed"][0] == "pass"
+    out = _outcomes(SceneBoxBigMEncoding, "check_model_well_formed", "check_reports_counts")
+    result, message = out["check_model_well_formed"]
+    assert result == "fail" and "not finite" in message and "'broken_scene_box_m_separation'" in message
+    assert out["check_reports_counts"][0] == "pass"
 
 
 def test_slicing_that_drops_a_step_fails_the_joined_trajectory_check() -> None:

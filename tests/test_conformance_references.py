@@ -20,6 +20,7 @@ from modcore.backend import Status
 from modcore.plugin import default_registry
 from modcore.result import Result
 from modcore.testing import ONE_OBSTACLE_PROBLEMS, REFERENCE_PROBLEMS, enumerate_optimum, enumeration, reference_problem
+from modcore.testing.references import ENCODING_PROBLEMS
 from modcore.testing.references import (
     RANDOM_SEEDS,
     random_scene,
@@ -29,7 +30,7 @@ from modcore.testing.references import (
 )
 from modcore.verify import verify
 
-ALL_PROBLEMS = sorted({*REFERENCE_PROBLEMS, *ONE_OBSTACLE_PROBLEMS})
+ALL_PROBLEMS = sorted({*REFERENCE_PROBLEMS, *ONE_OBSTACLE_PROBLEMS, *ENCODING_PROBLEMS})
 
 
 def _as_result(scene, found) -> Result:  # type: ignore[no-untyped-def]
@@ -86,6 +87,74 @@ def test_mirrored_obstacle_has_the_same_optimum() -> None:
     below = enumerate_optimum(reference_problem("fixed_obstacle").scene)
     above = enumerate_optimum(reference_problem("fixed_obstacle_mirrored").scene)
     assert set(below.sides.values()) == {3} and set(above.sides.values()) == {2}  # below, above
+
+
+def _clearance(scene, found) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """``max(|dx|, |dy|) - R`` of the enumeration's optimum, shape (n, T)."""
+    gap = np.max(np.abs(found.robot[None, :, :2] - found.obstacles[:, :, :2]), axis=-1)
+    return gap - np.array([scene.robot.radius + o.radius for o in scene.obstacles])[:, None]
+
+
+def _free_path_objective(scene) -> float:  # type: ignore[no-untyped-def]
+    """The closed form of :func:`free_path` for ``scene``'s start, goal and horizon."""
+    w, n = scene.weights, scene.horizon - 1
+    d2 = float(np.sum(np.square(np.subtract(scene.robot.goal, scene.robot.start))))
+    return w.alpha_r * w.alpha_re * d2 / (1 + w.alpha_re * n)
+
+
+def test_mixed_sizes_lists_obstacles_out_of_every_order_and_each_moves_by_its_own_size() -> None:
+    scene = reference_problem("mixed_sizes").scene
+    names = [o.name for o in scene.obstacles]
+    along_the_way = [o.name for o in sorted(scene.obstacles, key=lambda o: o.position[0])]
+    orders = [names, sorted(names), sorted(names, key=str.casefold), along_the_way]
+    assert len({tuple(order) for order in orders}) == len(orders)  # all four orders differ
+    radii = [o.radius for o in scene.obstacles]
+    assert len(set(radii)) == len(radii)
+    found = enumerate_optimum(scene)
+    half_width = scene.robot.bounds["y"][1]  # type: ignore[index]
+    for i, obstacle in enumerate(scene.obstacles):  # each moves its minimum R - 0.3 (to 0.1 mm)
+        moved = abs(found.obstacles[i, -1, 1] - found.obstacles[i, 0, 1])
+        assert moved == pytest.approx(scene.robot.radius + obstacle.radius - half_width, abs=1e-4)
+
+
+def test_large_m_is_the_free_path_and_needs_rows_with_m_above_15() -> None:
+    ref = reference_problem("large_m")
+    scene, (obstacle,) = ref.scene, ref.scene.obstacles
+    assert ref.objective == pytest.approx(_free_path_objective(scene), rel=1e-15) == pytest.approx(1125 / 51)
+    found = enumerate_optimum(scene)
+    R = scene.robot.radius + obstacle.radius
+    needed = R + found.robot[:, 0] - obstacle.position[0]  # M freeing the left side of F at each step
+    assert needed.max() > 18 and np.sum(needed > 15) == 2
+    # The robot's reachable box covers F's square from step 2 on, so no encoding may drop those rows.
+    reach = np.minimum(scene.robot.bounds["x"][1], scene.robot.u_max * scene.tau * np.arange(scene.horizon))  # type: ignore[index]
+    assert np.all(reach[1:] >= obstacle.position[0] + R) and scene.robot.bounds["x"][0] <= obstacle.position[0] - R  # type: ignore[index]
+    step = np.diff(found.robot[:, 0])
+    assert np.all(step / scene.tau <= scene.robot.u_max)
+
+
+def test_last_step_is_decided_by_its_last_step_alone() -> None:
+    ref = reference_problem("last_step")
+    scene, (obstacle,) = ref.scene, ref.scene.obstacles
+    R = scene.robot.radius + obstacle.radius
+    assert np.max(np.abs(np.subtract(scene.robot.goal, obstacle.position))) < R  # the goal is inside G's square
+    clearance = _clearance(scene, enumerate_optimum(scene))[0]
+    assert clearance[-1] == pytest.approx(0.0, abs=1e-6) and clearance[:-1].min() > 0.1
+    assert _free_path_objective(scene) < ref.objective  # leaving the last step out lowers J
+
+
+def test_middle_step_is_decided_by_one_middle_step() -> None:
+    ref = reference_problem("middle_step")
+    scene, (obstacle,) = ref.scene, ref.scene.obstacles
+    R = scene.robot.radius + obstacle.radius
+    assert 2 * R > scene.robot.u_max * scene.tau  # no step jumps the band
+    n = scene.horizon - 1
+    free_x = np.arange(scene.horizon) * scene.robot.goal[0] * (10 * n / (10 * n + 1)) / n
+    in_band = np.nonzero(np.abs(free_x - obstacle.position[0]) < R)[0]
+    assert in_band.tolist() == [5]  # step 6 (1-based) only
+    clearance = _clearance(scene, enumerate_optimum(scene))[0]
+    active = np.nonzero(clearance < 1e-6)[0]
+    assert active.tolist() == [5]
+    assert _free_path_objective(scene) < ref.objective
 
 
 @pytest.mark.parametrize("name", ALL_PROBLEMS)

@@ -3,10 +3,16 @@
 The encoding under test is solved by the reference backend (SCIP), so a
 failure points at the encoding.  Soundness is checked on seeded random
 scenes through ``modcore.verify``; exactness by comparing the optimum with
-the independent enumeration (:mod:`modcore.testing.enumeration`) on
-one-obstacle problems whose optima use every side of an obstacle -- an
-encoding that cuts off a side, or any feasible point the optimum needs,
-reaches a higher optimum there.
+the stored optimum of the independent enumeration
+(:mod:`modcore.testing.enumeration`, recomputed by
+``tests/test_conformance_references.py``): on one-obstacle problems whose
+optima use every side of an obstacle, and one check per multi-obstacle or
+bug-exposing reference (obstacles of mixed sizes listed out of order, rows
+that need a large M, the last or a middle step deciding).  An encoding that
+cuts off a side, or any feasible point the optimum needs, reaches a higher
+optimum there; one that lets a robot overlap an obstacle a lower one (and
+``modcore.verify`` says where).  The model checks build without solving:
+counts, finiteness, and that ``encode()`` keeps no state between calls.
 """
 
 from __future__ import annotations
@@ -17,9 +23,9 @@ import numpy as np
 
 from modcore.backend import SolveOptions, Status
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
-from modcore.formulation import build_model
+from modcore.formulation import BuiltModel, build_model
 from modcore.model import MIQPModel
-from modcore.testing.enumeration import enumerate_optimum
+from modcore.scene import Scene
 from modcore.testing.harness import (
     REFERENCE_BACKEND,
     Solve,
@@ -29,15 +35,29 @@ from modcore.testing.harness import (
     relative_error,
     solve_scene,
 )
-from modcore.testing.references import ONE_OBSTACLE_PROBLEMS, RANDOM_SEEDS, random_scene, reference_problem
+from modcore.testing.references import (
+    ENCODING_PROBLEMS,
+    ONE_OBSTACLE_PROBLEMS,
+    RANDOM_SEEDS,
+    random_scene,
+    reference_problem,
+)
 from modcore.testing.suite import Check, make_check
 
 TIME_LIMIT = 60.0
-"""Seconds the reference backend gets per solve."""
+"""Seconds the reference backend gets per solve (the big-M form needs under 4 s on each reference)."""
 EXACTNESS_TOLERANCE = 1e-4
 """Relative difference allowed between the encoding's optimum and the enumeration's."""
-RANDOM_ONE_OBSTACLE_SEEDS = (21, 22)
-"""Seeds of the random one-obstacle scenes compared with the enumeration."""
+CONTACT = 1e-3
+"""Clearance (m) under which a solution touches an obstacle: the separation was exercised."""
+MULTI_OBSTACLE_REFERENCES = ("fig2_small", "corridor_small")
+"""The backends' multi-obstacle references that encodings are checked on too."""
+EXACT_REFERENCES = (*MULTI_OBSTACLE_REFERENCES, *ENCODING_PROBLEMS)
+"""The references of ``check_exact_on_reference``, one check each (multi-obstacle and bug-exposing ones)."""
+COUNT_SCENE = "fig2_small"
+"""The scene whose model the counting and well-formedness checks build."""
+REUSE_SCENES = ("fig2_small", "corridor_small")
+"""Encoded in turn by one instance for ``check_no_state_between_encodes``."""
 
 
 def is_exact(subject: Subject) -> bool:
@@ -52,17 +72,23 @@ def is_exact(subject: Subject) -> bool:
 
 def encoding_checks(subject: Subject) -> list[Check]:
     """The checks of an encoding (exactness, or for a stricter one its soundness against the optimum)."""
-    exactness = check_loses_no_feasible_point if is_exact(subject) else check_never_below_optimum
-    return [
+    checks = [
         make_check(check_handles_no_obstacles, "encoding"),
         make_check(check_separation_on_random_scenes, "encoding"),
-        make_check(exactness, "encoding"),
+    ]
+    if is_exact(subject):
+        checks.append(make_check(check_loses_no_feasible_point, "encoding"))
+        checks += [make_check(check_exact_on_reference, "encoding", name, problem=name) for name in EXACT_REFERENCES]
+    else:
+        checks.append(make_check(check_never_below_optimum, "encoding"))
+    return checks + [
         make_check(check_reports_counts, "encoding"),
         make_check(check_model_well_formed, "encoding"),
+        make_check(check_no_state_between_encodes, "encoding"),
     ]
 
 
-def _solve(subject: Subject, scene, label: str) -> Solve:  # type: ignore[no-untyped-def]
+def _solve(subject: Subject, scene: Scene, label: str) -> Solve:
     def compute() -> Solve:
         backend = reference_plugin("backend", REFERENCE_BACKEND)
         return solve_scene(scene, backend, subject.make(), SolveOptions(time_limit=TIME_LIMIT))
@@ -70,89 +96,170 @@ def _solve(subject: Subject, scene, label: str) -> Solve:  # type: ignore[no-unt
     return cached((subject.key(), "encoding", label), compute)
 
 
+def _overlap_text(solve: Solve) -> str:
+    """What ``modcore.verify`` rejects in the solution, or '' when it accepts it."""
+    report = solve.verification
+    if report is None or report.ok:
+        return ""
+    return "modcore.verify: " + "; ".join(report.failures)
+
+
 def check_handles_no_obstacles(subject: Subject) -> str:
     """A scene without obstacles builds and solves to the closed-form free-path optimum."""
     ref = reference_problem("free_path")
     solve = _solve(subject, ref.scene, ref.name)
     assert solve.outcome.status is Status.OPTIMAL and solve.result.objective is not None, (
-        f"the free path (no obstacle) ended {solve.describe()}; with no obstacle the encoding must add nothing "
-        "that constrains the robot"
+        f"free_path (no obstacle): expected J* = {ref.objective:.10g} (closed form 80/101), got {solve.describe()}; "
+        "with no obstacle the encoding must add nothing that constrains the robot (and must not fail on "
+        "n_obstacles = 0: empty arrays, max() of nothing)"
     )
-    err = relative_error(solve.result.objective, ref.objective)  # type: ignore[arg-type]
-    assert err <= EXACTNESS_TOLERANCE, f"free path: J = {solve.result.objective:.10g}, closed form {ref.objective:.10g}"
-    return f"J = {solve.result.objective:.8g} = 80/101"
+    J = solve.result.objective
+    err = relative_error(J, ref.objective)  # type: ignore[arg-type]
+    assert err <= EXACTNESS_TOLERANCE, (
+        f"free_path (no obstacle): expected J* = {ref.objective:.10g} (closed form 80/101), got J = {J:.10g} "
+        f"(rel. {err:.1e}); " + ("with no obstacle something the encoding adds still constrains the robot"
+                                 if J > ref.objective else "below the closed form: the encoding changed the objective")
+    )
+    return f"J = {J:.8g} = 80/101"
+
+
+def _min_clearance(solve: Solve) -> float:
+    """Smallest ``max(|dx|, |dy|) - R`` over every obstacle and step of the solution (inf without obstacles)."""
+    report = solve.verification
+    if report is None or not report.worst_separation:
+        return float("inf")
+    return float(report.worst_separation["clearance"])
 
 
 def check_separation_on_random_scenes(subject: Subject, seeds: tuple[int, ...] = RANDOM_SEEDS) -> str:
-    """On seeded random small scenes, every solution passes the verifier's separation check."""
-    failures, worst = [], 0.0
+    """On seeded random small scenes, every solution passes the verifier's separation check (and some touch)."""
+    failures, worst, touching = [], 0.0, []
     for seed in seeds:
         scene = random_scene(seed)
         solve = _solve(subject, scene, scene.name)
         if not solve.outcome.status.has_solution or solve.verification is None:
-            failures.append(f"{scene.name}: {solve.describe()} (standing still is feasible, so a solution exists)")
+            failures.append(f"{scene.name}: expected a solution (standing still is feasible), got {solve.describe()}")
             continue
         report = solve.verification
         worst = max(worst, report.separation_violation)
         if not report.ok:
-            failures.append(f"{scene.name}: " + "; ".join(report.failures))
-    assert not failures, ("; ".join(failures) + " -- the encoding lets the robot overlap an obstacle's square "
-                          "max(|dx|, |dy|) >= r_robot + r_i; every relaxed side needs a side that holds")
-    return f"{len(seeds)} scenes, worst separation violation {worst:.1e} m"
+            failures.append(f"{scene.name} ({solve.describe()}): modcore.verify: " + "; ".join(report.failures))
+        if _min_clearance(solve) <= CONTACT:
+            touching.append(scene.name)
+    assert not failures, ("; ".join(failures) + " -- every solution must keep the square separation "
+                          "max(|dx|, |dy|) >= r_robot + r_i at every step: each pair needs a side that holds, "
+                          "with its own R")
+    assert touching, (f"no solution on the {len(seeds)} random scenes comes within {CONTACT} m of an obstacle, so "
+                      "the separation was never exercised; on these scenes the optimum touches obstacles: "
+                      "the encoding keeps the robot too far away")
+    return (f"{len(seeds)} scenes, {len(touching)} touching an obstacle, worst separation violation "
+            f"{worst:.1e} m")
 
 
 @dataclass(frozen=True)
 class _Case:
     name: str
-    scene: object
+    scene: Scene
     objective: float
 
 
-def _exactness_cases() -> list[_Case]:
-    cases = [_Case(name, ref.scene, ref.objective) for name, ref in
-             ((n, f()) for n, f in ONE_OBSTACLE_PROBLEMS.items())]  # type: ignore[misc]
-    for seed in RANDOM_ONE_OBSTACLE_SEEDS:
-        scene = random_scene(seed, n_obstacles=1)
-        cases.append(_Case(scene.name, scene, float(enumerate_optimum(scene).objective)))  # type: ignore[arg-type]
+def _cases(names: tuple[str, ...] | list[str]) -> list[_Case]:
+    cases = []
+    for name in names:
+        ref = reference_problem(name)
+        assert ref.objective is not None, f"reference {name!r} has no stored optimum"
+        cases.append(_Case(name, ref.scene, ref.objective))
     return cases
+
+
+def _exactness_failure(case: _Case, solve: Solve) -> str | None:
+    """Why ``solve`` is not the optimum of ``case`` (naming expected, got and the cause seen), or None."""
+    expected = f"expected J* = {case.objective:.10g} (the enumeration's optimum)"
+    if solve.outcome.status is Status.INFEASIBLE:
+        return (f"{case.name}: {expected}, got {solve.describe()}; the scene is feasible, so the encoding cuts off "
+                "every feasible point (a row no position can meet: a wrong sign or axis, an M too small, "
+                "or too few sides allowed to be relaxed)")
+    if solve.outcome.status is Status.ERROR:
+        return (f"{case.name}: {expected}, got {solve.describe()}; SCIP could not solve the encoded model "
+                "(an ill-formed row or bound? see check_model_well_formed)")
+    if solve.outcome.status is not Status.OPTIMAL or solve.result.objective is None:
+        return (f"{case.name}: {expected}, got {solve.describe()}; SCIP proves this reference with the big-M form "
+                f"in seconds, so within {TIME_LIMIT:.0f} s the encoding's model should be proved too")
+    J = solve.result.objective
+    err = relative_error(J, case.objective)
+    overlap = _overlap_text(solve)
+    if err <= EXACTNESS_TOLERANCE:
+        if overlap:
+            return (f"{case.name}: J = {J:.10g} matches J* = {case.objective:.10g}, but the solution is not "
+                    f"separated ({overlap}); the encoding lets the robot overlap an obstacle")
+        return None
+    got = f"got J = {J:.10g} (rel. {err:.1e})"
+    if J > case.objective:
+        also = f"; and the solution is not separated ({overlap})" if overlap else ""
+        return (f"{case.name}: {expected}, {got}; above the optimum: the encoding cuts off feasible points the "
+                "optimum needs (a side or part of one, another obstacle's size, an M too small to free a row, "
+                f"or a cut that is not valid){also}")
+    if overlap:
+        return (f"{case.name}: {expected}, {got}; below the optimum and {overlap}: the encoding admits points "
+                "that overlap an obstacle (a side's condition wrong, R too small, a step not separated)")
+    return (f"{case.name}: {expected}, {got}; below the optimum although modcore.verify accepts the solution: "
+            "the encoding changed the objective, the dynamics or the bounds")
 
 
 def check_loses_no_feasible_point(subject: Subject) -> str:
     """On one-obstacle problems its optimum equals the enumeration optimum: no feasible point is cut off."""
+    cases = _cases(list(ONE_OBSTACLE_PROBLEMS))
+    assert cases, "no one-obstacle reference problem to check"
     failures, notes = [], []
-    for case in _exactness_cases():
+    for case in cases:
         solve = _solve(subject, case.scene, case.name)
-        if solve.outcome.status is not Status.OPTIMAL or solve.result.objective is None:
-            failures.append(f"{case.name}: expected J* = {case.objective:.10g}, got {solve.describe()}")
-            continue
-        J = solve.result.objective
-        err = relative_error(J, case.objective)
-        if err > EXACTNESS_TOLERANCE:
-            why = "the encoding cuts off feasible points (a side, or part of one)" if J > case.objective else \
-                "the encoding admits points that overlap the obstacle"
-            failures.append(f"{case.name}: J = {J:.10g} but the enumeration optimum is {case.objective:.10g} "
-                            f"(rel. {err:.1e}); {why}")
-        notes.append(f"{err:.0e}")
+        failure = _exactness_failure(case, solve)
+        if failure:
+            failures.append(failure)
+        else:
+            notes.append(f"{relative_error(solve.result.objective, case.objective):.0e}")  # type: ignore[arg-type]
     assert not failures, "; ".join(failures)
     return f"{len(notes)} one-obstacle cases match the enumeration (rel. errors {', '.join(notes)})"
 
 
+def check_exact_on_reference(subject: Subject, problem: str) -> str:
+    """On the reference ``problem`` its optimum equals the enumeration's and the solution is separated."""
+    (case,) = _cases([problem])
+    solve = _solve(subject, case.scene, case.name)
+    failure = _exactness_failure(case, solve)
+    assert failure is None, failure
+    J = solve.result.objective
+    return f"J = {J:.10g}, J* = {case.objective:.10g} (rel. {relative_error(J, case.objective):.0e})"  # type: ignore[arg-type]
+
+
 def check_never_below_optimum(subject: Subject) -> str:
-    """For a stricter encoding (``exact = False``): on one-obstacle problems its optimum is never below J*."""
+    """For a stricter encoding (``exact = False``): on every reference its optimum is never below J*.
+
+    Each case must have a solution: in every one the robot starts at rest
+    and standing still (nothing moves) is feasible and cuts no corner, so it
+    meets any stricter separation too.
+    """
+    cases = _cases([*ENCODING_PROBLEMS, *ONE_OBSTACLE_PROBLEMS, *MULTI_OBSTACLE_REFERENCES])
     failures, notes = [], []
-    for case in _exactness_cases():
+    for case in cases:
         solve = _solve(subject, case.scene, case.name)
         if not solve.outcome.status.has_solution or solve.result.objective is None:
-            notes.append(f"{case.name}: no solution")
+            failures.append(f"{case.name}: expected a solution with J >= J* = {case.objective:.10g}, got "
+                            f"{solve.describe()}; standing still is feasible and cuts no corner, so a stricter "
+                            "encoding that loses it loses every point (a row no position can meet)")
             continue
         J = solve.result.objective
-        if J < case.objective * (1 - EXACTNESS_TOLERANCE):
-            failures.append(f"{case.name}: J = {J:.10g} is below the optimum {case.objective:.10g} of the square "
-                            "separation; a stricter encoding can only raise it, so a point overlaps an obstacle")
+        overlap = _overlap_text(solve)
+        if J < case.objective * (1 - EXACTNESS_TOLERANCE) or overlap:
+            why = overlap or "modcore.verify accepts it, so the encoding changed the objective or the bounds"
+            failures.append(f"{case.name}: expected J >= J* = {case.objective:.10g} (the enumeration's optimum "
+                            f"of the square separation), got J = {J:.10g}; a stricter encoding can only raise it "
+                            f"-- {why}")
         else:
             notes.append(f"{case.name} +{(J - case.objective) / case.objective:.1%}")
     assert not failures, "; ".join(failures)
-    return "stricter than the square separation by: " + ", ".join(notes)
+    assert notes, "no case was compared"
+    return f"{len(notes)} cases; stricter than the square separation by: " + ", ".join(notes)
 
 
 class _NoSeparation(CollisionEncoding):
@@ -166,36 +273,64 @@ class _NoSeparation(CollisionEncoding):
         return EncodingReport(0, 0)
 
 
-def _built(scene, encoding: CollisionEncoding):  # type: ignore[no-untyped-def]
+def _built(scene: Scene, encoding: CollisionEncoding) -> BuiltModel:
     robot = reference_plugin("dynamics", scene.robot.model)
     return build_model(scene, robot, reference_plugin("dynamics", "obstacle"), encoding)
 
 
 def check_reports_counts(subject: Subject) -> str:
-    """Its EncodingReport gives the binaries and rows it really added."""
-    scene = reference_problem("fig2_small").scene
+    """Its EncodingReport gives the binaries and rows it really added (and it adds some where obstacles are)."""
+    scene = reference_problem(COUNT_SCENE).scene
     base, built = _built(scene, _NoSeparation()), _built(scene, subject.make())
     report = built.encoding_report
     assert isinstance(report, EncodingReport), f"encode() must return an EncodingReport, got {type(report).__name__}"
     added_binaries = built.model.n_binaries - base.model.n_binaries
     added_rows = built.model.n_rows - base.model.n_rows
+    assert added_rows > 0, (f"{COUNT_SCENE}: the encoding added no row, though obstacles stand in the robot's way: "
+                            "nothing to count, and nothing keeps the robot off them")
     assert report.binaries == added_binaries, (
-        f"reports {report.binaries} binaries but added {added_binaries}; count what encode() adds"
+        f"{COUNT_SCENE}: reports {report.binaries} binaries but added {added_binaries}; count what encode() adds"
     )
-    assert report.rows == added_rows, f"reports {report.rows} rows but added {added_rows}"
+    assert report.rows == added_rows, (
+        f"{COUNT_SCENE}: reports {report.rows} rows but added {added_rows} (model.n_rows after minus before "
+        "encode(), every row group included)"
+    )
     assert isinstance(report.details, dict), f"EncodingReport.details must be a dict, got {type(report.details).__name__}"
-    return f"fig2_small: {report.binaries} binaries, {report.rows} rows, details {sorted(report.details)}"
+    return f"{COUNT_SCENE}: {report.binaries} binaries, {report.rows} rows, details {sorted(report.details)}"
+
+
+def _cut_problems(model: MIQPModel, n_variables: int) -> list[str]:
+    """What is not finite or out of range in the model's cuts (cone and objective rows)."""
+    problems = []
+    for rows in model.cone_rows:
+        indices = np.concatenate([rows.square.reshape(-1), rows.epigraph, rows.scale[rows.scale >= 0]])
+        if not np.all(np.isfinite(rows.weight)):
+            problems.append(f"cone rows {rows.name!r}: a weight is not finite")
+        if indices.size and (indices.min() < 0 or indices.max() >= n_variables):
+            problems.append(f"cone rows {rows.name!r}: a variable index is out of range")
+    for rows in model.objective_rows:
+        if not (np.all(np.isfinite(rows.coef)) and np.all(np.isfinite(rows.linear.data))):
+            problems.append(f"objective rows {rows.name!r}: a coefficient is not finite")
+        if np.any(np.isnan(rows.lower)) or np.any(np.isposinf(rows.lower)):
+            problems.append(f"objective rows {rows.name!r}: a lower side is NaN or +inf (the cut can never hold)")
+    return problems
 
 
 def check_model_well_formed(subject: Subject) -> str:
-    """What it adds is finite: coefficients, row sides (or infinite), bounds with lb <= ub, binaries in {0, 1}."""
+    """What it adds is finite: coefficients, row sides (or infinite), bounds with lb <= ub, binaries in {0, 1}, cuts."""
     scene = reference_problem("corridor_small").scene
     base, built = _built(scene, _NoSeparation()), _built(scene, subject.make())
     model, n0, m0 = built.model, base.model.n_variables, base.model.n_rows
+    assert model.n_rows > m0 or model.n_variables > n0 or model.has_cuts, (
+        "corridor_small: the encoding added nothing (no variable, row or cut), though every obstacle is in the way"
+    )
     problems = []
     a = model.A.tocsr()[m0:]
     if not np.all(np.isfinite(a.data)):
-        problems.append("a row coefficient is not finite (an infinite big-M?)")
+        row_of = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr)) + m0
+        bad = row_of[~np.isfinite(a.data)]
+        problems.append(f"{np.unique(bad).size} rows have a coefficient that is not finite (an infinite big-M?), "
+                        f"the first row {int(bad[0])} of group {_group_of(model, int(bad[0]))!r}")
     low, high = model.row_lower[m0:], model.row_upper[m0:]
     if np.any(np.isnan(low)) or np.any(np.isnan(high)) or np.any(low > high):
         problems.append("a row has NaN sides or a lower side above its upper side")
@@ -208,5 +343,69 @@ def check_model_well_formed(subject: Subject) -> str:
         problems.append("a binary variable has bounds outside [0, 1]")
     if model.P.shape != (model.n_variables, model.n_variables):
         problems.append("P does not cover the variables added")
-    assert not problems, "; ".join(problems)
+    problems += _cut_problems(model, model.n_variables)
+    assert not problems, "corridor_small: " + "; ".join(problems)
     return f"{model.n_variables - n0} variables and {model.n_rows - m0} rows added, all finite"
+
+
+def _group_of(model: MIQPModel, row: int) -> str:
+    """The name of the row group holding ``row``."""
+    for group in model.row_groups.values():
+        if group.start <= row < group.start + group.count:
+            return group.name
+    return "?"
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal shapes and values (infinities equal, 1e-12 relative)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return a.shape == b.shape and bool(np.all((a == b) | np.isclose(a, b, rtol=1e-12, atol=1e-12)))
+
+
+def _model_differences(used: MIQPModel, fresh: MIQPModel) -> list[str]:
+    """Where two models differ: sizes, bounds, rows (first differing row and its group), objective, cuts."""
+    if (used.n_variables, used.n_rows) != (fresh.n_variables, fresh.n_rows):
+        return [f"{used.n_variables} variables and {used.n_rows} rows instead of {fresh.n_variables} and "
+                f"{fresh.n_rows}"]
+    out = []
+    for label, x, y in (("variable lower bounds", used.lb, fresh.lb), ("variable upper bounds", used.ub, fresh.ub),
+                        ("binary flags", used.binary, fresh.binary), ("row lower sides", used.row_lower,
+                        fresh.row_lower), ("row upper sides", used.row_upper, fresh.row_upper),
+                        ("lazy flags", used.row_lazy, fresh.row_lazy),
+                        ("indicator rows", used.row_indicator, fresh.row_indicator), ("q", used.q, fresh.q)):
+        if not _same(x, y):
+            out.append(label)
+    delta = abs(used.A.tocsr() - fresh.A.tocsr())
+    if delta.nnz and delta.max() > 1e-12:
+        row = int(delta.tocoo().row[np.argmax(delta.tocoo().data)])
+        a, b = used.A.tocsr()[row], fresh.A.tocsr()[row]
+        out.append(f"row {row} of group {_group_of(fresh, row)!r} has coefficients {np.round(a.data, 6).tolist()} "
+                   f"instead of {np.round(b.data, 6).tolist()}")
+    if abs(used.P - fresh.P).sum() > 1e-12:
+        out.append("P")
+    if (len(used.cone_rows), len(used.objective_rows)) != (len(fresh.cone_rows), len(fresh.objective_rows)):
+        out.append("the cuts")
+    return out
+
+
+def check_no_state_between_encodes(subject: Subject) -> str:
+    """One instance that encoded another scene first builds the same model as a fresh one: encode() keeps no state.
+
+    The planner makes one encoding and calls ``encode()`` for every solve and
+    every slicing window, so nothing (an M, sizes, variable indices) may
+    carry over from one call to the next.
+    """
+    first, second = (reference_problem(name).scene for name in REUSE_SCENES)
+    used = subject.make()
+    _built(first, used)
+    again, fresh = _built(second, used), _built(second, subject.make())
+    assert fresh.model.n_rows > _built(second, _NoSeparation()).model.n_rows, (
+        f"{second.name}: the encoding added no row, so there is nothing to compare")
+    differences = _model_differences(again.model, fresh.model)
+    assert not differences, (
+        f"{second.name} encoded by an instance that encoded {first.name} before differs from {second.name} "
+        f"encoded by a fresh instance: {'; '.join(differences)}; encode() must depend only on its model and "
+        "context (the planner reuses one instance for every solve and window): compute M, sizes and indices "
+        "in each call, keep nothing on self"
+    )
+    return f"{first.name} then {second.name}: the same {fresh.model.n_rows} rows as a fresh instance"

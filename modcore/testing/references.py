@@ -240,6 +240,112 @@ def fixed_obstacle_mirrored() -> ReferenceProblem:
     return fixed_obstacle(mirrored=True)
 
 
+# ---- problems made to expose encoding bugs ------------------------------------
+def mixed_sizes() -> ReferenceProblem:
+    """Three one-way obstacles of three sizes, listed neither by name nor along the way: all must move.
+
+    The :func:`corridor_small` corridor (robot radius 0.15 in ``|y| <= 0.3``
+    from ``(0, 0)`` to ``(4.5, 0)``, ``T = 12``) with obstacles that move only
+    vertically, given in the scene in the order ``Zed``, ``b``, ``A``:
+
+    ========  ===========  ======  =============  ============
+    obstacle  centre       radius  ``R``          may move
+    ========  ===========  ======  =============  ============
+    Zed       (3.5, 0)     0.25    0.40           down
+    b         (1.5, 0)     0.35    0.50           down
+    A         (2.5, 0)     0.30    0.45           up
+    ========  ===========  ======  =============  ============
+
+    Sorted by name the order is ``A, Zed, b`` (``A, b, Zed`` ignoring case)
+    and along the way ``b, A, Zed``: all three differ from the scene's.  The
+    robot cannot leave the corridor, so each obstacle must get ``|y - o_y| >=
+    R`` with ``|y| <= 0.3``: it moves by at least ``R - 0.3``, i.e. 0.2 (b),
+    0.15 (A), 0.1 (Zed) (by hand), and the cost of each depends on its own
+    ``R``.  An encoding that gives one obstacle another's size (the first
+    one's, or the sizes in name order, or in the order along the way)
+    changes at least one of these displacements.  Enumeration (117 QPs): each
+    obstacle moves its minimum (to 0.1 mm); ``J_r = 2.3963473``, ``J_o =
+    0.0246508``,
+
+        J* = 3.66325331008899, moved: Zed, b, A.
+    """
+    robot = _robot(goal=(4.5, 0.0), y=0.3, x=(-0.5, 5.0), radius=0.15)
+    spec = (("Zed", 3.5, 0.25, (-1.0, 0.0)), ("b", 1.5, 0.35, (-1.0, 0.0)), ("A", 2.5, 0.3, (0.0, 1.0)))
+    obstacles = tuple(ObstacleSpec(name, (x, 0.0), radius, 1.0, s_bounds={"x": (0.0, 0.0), "y": one_way})
+                      for name, x, radius, one_way in spec)
+    scene = Scene("mixed_sizes", 12, 0.5, robot, obstacles)
+    return _problem(mixed_sizes, scene, "optimal", 3.66325331008899, ("Zed", "b", "A"))
+
+
+def large_m() -> ReferenceProblem:
+    """A fast robot runs 15 m away from a fixed obstacle behind it: rows that need ``M > 15`` m.  Closed form.
+
+    Robot radius 0.2, ``u_max = 10`` (5 m per step), from ``(0, 0)`` to
+    ``(15, 0)`` in the box ``[-5, 20] x [-2, 2]``, ``T = 6``; F (radius 0.3,
+    fixed, ``R = 0.5``) at ``(-3, 0)`` behind it.  F is never in the way
+    (the robot only moves right), so the optimum is the free path of
+    :func:`free_path` with ``D = 15``, ``N = 5``:
+
+        J* = alpha_r alpha_re D^2 / (1 + alpha_re N) = 1125/51 = 22.058823529411764,
+
+    end point ``a D`` with ``a = 50/51``, steps of 2.94 m (``u = 5.9 <=
+    10``).  But from step 2 on the robot's reachable box (``x`` in ``[-5,
+    5 (k - 1)]`` at step ``k``) contains F's square, so every encoding keeps F's rows there, and
+    with the robot right of F the rows of the three relaxed sides must be
+    freed: the left side's ``-(x_k - o_x) + M >= R`` needs ``M >= R + x_k -
+    o_x = 3.5 + x_k``, which is 15.26 at step 5 and 18.21 at step 6.  An M
+    capped at 15 forces ``x_k <= 11.5`` there and a higher ``J``.
+    Enumeration: 1 QP (the free path is separated), the same value.
+    """
+    robot = RobotSpec(SINGLE, 0.2, (0.0, 0.0), (15.0, 0.0), 10.0, bounds={"x": (-5.0, 20.0), "y": (-2.0, 2.0)})
+    scene = Scene("large_m", 6, 0.5, robot, (ObstacleSpec("F", (-3.0, 0.0), 0.3, 0.0),))
+    return _problem(large_m, scene, "optimal", 1125 / 51)
+
+
+def last_step() -> ReferenceProblem:
+    """The goal lies inside a movable obstacle's square: only the last step's separation binds.
+
+    The :func:`free_path` scene (``T = 11``, ``(0, 0)`` to ``(4, 0)``, robot
+    radius 0.2) with G (radius 0.3, ``s_max = 1``, ``R = 0.5``) at ``(4.2, 0)``:
+    the goal is 0.2 from G's centre, inside its square.  Without G the free
+    path (steps of 0.396 m) ends at ``x = 3.96`` and is at ``x <= 3.564``,
+    left of G's square (``x <= 3.7``), before the last step, so G matters at
+    step 11 alone: the robot stops short (at
+    ``x <= o_x - 0.5``) or pushes G, and the cheapest mix does a little of
+    both.  An encoding that leaves the last step out reaches the free path's
+    80/101 instead (by hand).  Enumeration (5 QPs): left of G at step 11 only,
+    robot at ``x = 3.752``, G pushed 0.0525 to the right; ``J_r = 2.0207091``,
+    ``J_o = 0.00055115``,
+
+        J* = 1.0654690619345075, moved: G.
+    """
+    scene = Scene("last_step", 11, 0.5, _robot(), (ObstacleSpec("G", (4.2, 0.0), 0.3, 1.0),))
+    return _problem(last_step, scene, "optimal", 1.0654690619345075, ("G",))
+
+
+def middle_step() -> ReferenceProblem:
+    """A thin movable obstacle that one step, in the middle, must pass: that step decides the optimum.
+
+    Robot radius 0.1 in ``|y| <= 0.25`` from ``(0, 0)`` to ``(4, 0)``, ``T =
+    11``; M (radius 0.2, ``s_max = 1``, ``R = 0.3``) at ``(2, 0.02)``.  Its band
+    ``|x - 2| < 0.3`` is 0.6 m wide and a step moves at most 0.5 m, so at
+    least one step lies in it, where the robot needs ``|y - o_y| >= 0.3``
+    with ``|y| <= 0.25``: M must move up by 0.03 (the robot passes below) or
+    down by 0.07 (by hand).  The free path's steps are 0.396 m and only step
+    6 (``x = 1.98``) is in the band, so step 6 decides: an encoding that
+    leaves it out (or separates the robot at step 6 from M at another step)
+    gets another optimum.  Enumeration (13 QPs): the robot keeps the free
+    path's ``x`` and dips to ``y = -0.25`` at step 6, below M, which moves up
+    0.03 over the first five transitions; ``J_r = 1.6089133``, ``J_o =
+    0.00036``,
+
+        J* = 0.8404566630568411, moved: M.
+    """
+    robot = _robot(goal=(4.0, 0.0), y=0.25, radius=0.1)
+    scene = Scene("middle_step", 11, 0.5, robot, (ObstacleSpec("M", (2.0, 0.02), 0.2, 1.0),))
+    return _problem(middle_step, scene, "optimal", 0.8404566630568411, ("M",))
+
+
 REFERENCE_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
     "free_path": free_path,
     "one_obstacle": one_obstacle,
@@ -259,12 +365,20 @@ ONE_OBSTACLE_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
 }
 """One-obstacle problems whose optima use every side (left, right, above, below): the encoding cases."""
 
+ENCODING_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
+    "mixed_sizes": mixed_sizes,
+    "large_m": large_m,
+    "last_step": last_step,
+    "middle_step": middle_step,
+}
+"""Problems made to expose encoding bugs: sizes paired wrongly, M capped, the last or a middle step left out."""
+
 
 def reference_problem(name: str) -> ReferenceProblem:
     """The reference problem ``name``; KeyError naming the known ones otherwise."""
-    factory = REFERENCE_PROBLEMS.get(name) or ONE_OBSTACLE_PROBLEMS.get(name)
+    factory = REFERENCE_PROBLEMS.get(name) or ONE_OBSTACLE_PROBLEMS.get(name) or ENCODING_PROBLEMS.get(name)
     if factory is None:
-        known = ", ".join(sorted({*REFERENCE_PROBLEMS, *ONE_OBSTACLE_PROBLEMS}))
+        known = ", ".join(sorted({*REFERENCE_PROBLEMS, *ONE_OBSTACLE_PROBLEMS, *ENCODING_PROBLEMS}))
         raise KeyError(f"no reference problem {name!r}; known: {known}")
     return factory()
 
