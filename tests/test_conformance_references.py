@@ -173,12 +173,21 @@ def test_enumeration_does_not_use_the_code_it_checks() -> None:
 
 
 def test_enumeration_agrees_with_brute_force_on_a_tiny_scene() -> None:
-    """Every one of the 4^k side assignments of the overlapping pairs, solved as a QP: same optimum."""
+    """Every one of the 4^5 side assignments of a tiny scene's pairs, solved as a QP: same optimum.
+
+    The obstacle stands in the robot's way (the enumeration needs more than
+    one QP, and 192 of the 1024 assignments are feasible), so the search's
+    branching and bounding are what is compared.
+    """
     import itertools
 
-    scene = random_scene(21, n_obstacles=1, horizon=5)
+    from modcore.scene import ObstacleSpec, RobotSpec, Scene
+
+    robot = RobotSpec("single_integrator", 0.1, (0.0, 0.0), (2.0, 0.0), 1.0, bounds={"x": (-1.0, 3.0), "y": (-0.25, 0.25)})
+    scene = Scene("tiny", 5, 0.5, robot, (ObstacleSpec("M", (1.0, 0.05), 0.2, 1.0),))
     problem = enumeration._Problem(scene)
     found = enumerate_optimum(scene)
+    assert found.nodes > 1 and found.sides  # the obstacle is in the way
     pairs = [(0, k) for k in range(scene.horizon)]
     best = math.inf
     for sides in itertools.product(range(4), repeat=len(pairs)):

@@ -9,6 +9,9 @@ under test: each is established by hand or closed form, or by
 convex Clarabel QP each, built apart from ``modcore.formulation``), and the
 derivation is written in the factory's docstring.  The test
 ``tests/test_conformance_references.py`` recomputes every number.
+:data:`ENCODING_PROBLEMS` are made to expose encoding bugs (obstacles of
+mixed sizes out of every order, rows that need a large M, the last or a
+middle step deciding); encodings are checked on them, backends are not.
 
 Below them are the suite's scenes with no stored optimum: seeded random
 scenes (:func:`random_scene`), a scene too hard to prove in seconds
