@@ -58,6 +58,13 @@ class Capabilities:
         others ignore them and solve the same problem with a weaker relaxation.
     tolerance
         Relative objective tolerance it promises against the true optimum.
+    mip_gap
+        Honours ``SolveOptions.mip_gap``: stops, as ``feasible`` with the gap
+        reported, once the gap to its own proven bound is at most the one
+        asked for (on the objective with the model's constant).  A backend
+        without a bound of its own model (e.g. one that solves a
+        discretisation) declares False; the option is then passed on or
+        ignored, and not checked.
     """
 
     binary: bool = True
@@ -68,6 +75,7 @@ class Capabilities:
     lazy: bool = False
     cuts: bool = False
     tolerance: float = 1e-4
+    mip_gap: bool = True
 
     def features(self) -> frozenset[str]:
         """Names of the supported features, as encodings' ``requires`` name them."""

@@ -1,21 +1,59 @@
-"""Checks of a backend: optima of the reference problems, verification, infeasibility, limits, seeds.
+"""Checks of a backend: optima, verification, honest status and bound, every declared feature and option.
 
-Every solve goes through :func:`modcore.testing.harness.solve_scene` with the
-reference encoding (``bigm``) and the installed dynamics, so a failure points
-at the backend.  Reference solves are cached per backend and shared by the
-checks that only read them; checks that need a fresh solve make their own.
-Exact backends must reach each optimum to a relative 1e-4 and prove it;
-discretised ones (``capabilities.exact = False``) to their declared tolerance.
+Every scene solve goes through :func:`modcore.testing.harness.solve_scene`
+with the reference encoding (``bigm``) or a probe encoding written here, and
+the installed dynamics, so a failure points at the backend.  Reference solves
+are cached per backend and shared by the checks that only read them; so is
+the solve of the time-limit scene, which three checks read (its duration, its
+status and bound, its use of threads).  Exact backends must reach each
+optimum to a relative 1e-4 and prove it; discretised ones
+(``capabilities.exact = False``) to their declared tolerance.
+
+What a backend is held to, beyond the optima:
+
+- *honest status and bound* -- on :func:`~modcore.testing.references.time_limit_scene`,
+  which no solver proves in seconds, a limit stop is ``feasible`` or
+  ``no_solution``, never ``optimal``; ``best_bound`` is never above a
+  verified solution the suite knows of that scene (standing still, a
+  solution found by a greedy dive of side choices, every verified solution
+  of that scene any backend returned in this process) nor above the
+  reported objective; a gap of 0 needs a proof; the gap is
+  ``(objective - bound) / |objective|``;
+- *every declared feature exercised* -- indicator rows, lazy rows and cuts
+  each through a probe encoding of this module that uses the feature, on a
+  reference problem whose optimum is known; a warm start from a good
+  complete point must be kept;
+- *every option observed* -- ``seed`` (two solves with the same seed agree
+  exactly), ``threads`` (with ``threads = 1`` no two threads of the process
+  run at once), ``mip_gap`` (on a model whose gap comes at once and whose
+  proof takes millions of nodes the backend stops at the gap, promptly);
+- *no stale answers* -- two models with the same name and size but different
+  data get their own answers;
+- *an undeclared feature is not mishandled* -- called directly on a model
+  needing it, the backend refuses or answers correctly.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
 import numpy as np
 
-from modcore.backend import Capabilities, SolveOptions, Status
+from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
-from modcore.errors import CapabilityError, ModcoreError
+from modcore.errors import ModcoreError
 from modcore.model import MIQPModel
+from modcore.result import Result
+from modcore.scene import Scene
 from modcore.testing.checks_common import known_features
 from modcore.testing.enumeration import enumerate_optimum
 from modcore.testing.harness import (
@@ -40,10 +78,26 @@ from modcore.testing.suite import Check, make_check
 REFERENCE_TIME_LIMIT = 20.0
 """Seconds a backend gets for one reference problem (SCIP needs under 7 on a loaded 2-core machine);
 an anytime backend that runs to its limit spends this much on each."""
-TIME_LIMIT = 1.0
-"""The limit of the time-limit check; the backend must return within ``1.1 * limit + 2`` s."""
+TIME_LIMIT = 2.0
+"""The limit of the solve of the time-limit scene (with ``threads = 1``); the backend must return
+within ``1.1 * limit + 2`` s."""
+WARM_START_LIMIT = 2.0
+"""The limit of the warm-started solves of the time-limit scene."""
 MIP_GAP = 0.25
 """The relative gap of the mip-gap check."""
+GAP_TIME_LIMIT = 12.0
+"""The limit of the mip-gap check's solve; the backend must stop at the gap within half of it."""
+SEED = 7
+"""The seed of the two solves of the seed check."""
+SEED_PROBLEM = "fixed_obstacle"
+"""The reference problem solved twice with the same seed (SCIP's point moves by 1e-3 with its seed)."""
+THREAD_OVERLAP = 0.2
+"""Seconds of CPU that other threads may spend at the same time as the busiest one (with ``threads = 1``),
+or this fraction of the CPU the solve used, whichever is more: a hand-over between threads overlaps briefly."""
+CUT_MARGIN = 1e-3
+"""The cuts probe's objective row asks ``J >= (1 - CUT_MARGIN) J*``: valid for every solution, tight at the optimum."""
+FEASIBILITY = 1e-5
+"""Largest violation of a model's rows and bounds accepted at a returned point of a probe model."""
 
 
 def backend_checks(subject: Subject) -> list[Check]:
@@ -55,13 +109,23 @@ def backend_checks(subject: Subject) -> list[Check]:
         make_check(check_reports_consistent_objective, "backend"),
         make_check(check_reports_infeasible, "backend"),
         make_check(check_respects_time_limit, "backend"),
+    ]
+    if caps.binary:
+        checks.append(make_check(check_reports_honest_bound, "backend"))
+    checks += [
+        make_check(check_honours_threads, "backend"),
         make_check(check_same_seed_same_answer, "backend"),
+        make_check(check_answers_each_model, "backend"),
     ]
     if caps.warm_start:
         checks.append(make_check(check_accepts_warm_start, "backend"))
+    if caps.binary:
+        checks += [make_check(function, "backend") for feature, function in _FEATURE_CHECKS.items()
+                   if getattr(caps, feature)]
     if _missing_features(subject):
         checks.append(make_check(check_refuses_outside_capabilities, "backend"))
-    checks.append(make_check(check_honours_mip_gap, "backend"))
+    if caps.binary and caps.mip_gap:
+        checks.append(make_check(check_honours_mip_gap, "backend"))
     return checks
 
 
@@ -80,42 +144,70 @@ def _missing_features(subject: Subject) -> list[str]:
     return sorted(known_features() - capabilities(subject).features())
 
 
-def _solve(subject: Subject, scene, options: SolveOptions, warm_start=None) -> Solve:  # type: ignore[no-untyped-def]
-    """Solve ``scene`` with the backend and big-M; binaries fixed first for a backend without them."""
-    backend = subject.make()
-    prepare = None if backend.capabilities.binary else _fixed_sides(scene)
-    return solve_scene(scene, backend, reference_plugin("encoding", REFERENCE_ENCODING), options,
-                       warm_start=warm_start, prepare=prepare)
+def _bigm() -> CollisionEncoding:
+    return reference_plugin("encoding", REFERENCE_ENCODING)  # type: ignore[no-any-return]
 
 
-def _fixed_sides(scene):  # type: ignore[no-untyped-def]
+def _solve(subject: Subject, scene: Scene, options: SolveOptions, warm_start: Result | None = None,
+           encoding: CollisionEncoding | None = None, backend: Any = None,
+           rename: str | None = None) -> Solve:
+    """Solve ``scene`` with the backend and big-M (or ``encoding``); binaries fixed first for a backend without them.
+
+    ``backend`` is an instance to use (default: a fresh one); ``rename``
+    gives the model that name (two models of one name for the stale-answer check).
+    """
+    backend = backend if backend is not None else subject.make()
+    fix = None if backend.capabilities.binary else _fixed_sides(scene)
+
+    def prepare(built):  # type: ignore[no-untyped-def]
+        model = built.model if fix is None else fix(built)
+        if rename is not None:
+            model.name = rename
+        return model
+
+    return solve_scene(scene, backend, encoding or _bigm(), options, warm_start=warm_start, prepare=prepare)
+
+
+def _side_binaries(robot: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """Big-M binaries ``(n, T, 4)`` of positions ``robot (T, 2)``, ``obstacles (n, T, 2)``: 0 on the side that holds best.
+
+    Sides in the order right, left, above, below (``modcore_plugins.bigm.SIDES``); the
+    probe encodings of this module name their side binaries ``bigm_side`` in the same order.
+    """
+    delta = robot[None] - obstacles  # (n, T, 2)
+    slack = np.stack([delta[..., 0], -delta[..., 0], delta[..., 1], -delta[..., 1]], axis=-1)
+    xi = np.ones(slack.shape)
+    np.put_along_axis(xi, np.argmax(slack, axis=-1)[..., None], 0.0, axis=-1)
+    return xi
+
+
+def _fixed_sides(scene: Scene, start: Result | None = None):  # type: ignore[no-untyped-def]
     """For a continuous backend: fix the big-M binaries at the side choice of a known trajectory.
 
-    The trajectory is the enumeration's optimum of the scene when it has one
-    (the QP left is then the MIQP restricted to an optimal side choice, whose
-    optimum is exactly ``J*``), and standing still otherwise (for the
-    infeasible scene every side choice is infeasible, for the time-limit
-    scene standing still is feasible).  The binaries are in the block
-    ``bigm_side`` ``(n, T, 4)``, sides in the order right, left, above, below.
+    The trajectory is ``start`` when given, else the enumeration's optimum of
+    the scene when it has one (the QP left is then the MIQP restricted to an
+    optimal side choice, whose optimum is exactly ``J*``), and standing still
+    otherwise (for the infeasible scene every side choice is infeasible, for
+    the time-limit scene standing still is feasible).  The binaries are in the
+    block ``bigm_side`` ``(n, T, 4)``.
     """
     from modcore.polish import fix_binaries
 
-    found = cached(("enumeration", scene.name), lambda: _enumerate_or_none(scene))
-    if found is not None:
-        robot, obstacles = found.robot[:, :2], found.obstacles[:, :, :2]
+    if start is not None:
+        robot, obstacles = np.asarray(start.robot)[:, :2], start.obstacle_array(scene)[:, :, :2]
     else:
-        robot = np.tile(scene.robot.start, (scene.horizon, 1))
-        obstacles = np.array([np.tile(o.position, (scene.horizon, 1)) for o in scene.obstacles]).reshape(
-            len(scene.obstacles), scene.horizon, 2)
+        found = cached(("enumeration", scene.name), lambda: _enumerate_or_none(scene))
+        if found is not None:
+            robot, obstacles = found.robot[:, :2], found.obstacles[:, :, :2]
+        else:
+            robot = np.tile(scene.robot.start, (scene.horizon, 1))
+            obstacles = np.array([np.tile(o.position, (scene.horizon, 1)) for o in scene.obstacles]).reshape(
+                len(scene.obstacles), scene.horizon, 2)
 
     def prepare(built):  # type: ignore[no-untyped-def]
-        delta = robot[None] - obstacles  # (n, T, 2)
-        slack = np.stack([delta[..., 0], -delta[..., 0], delta[..., 1], -delta[..., 1]], axis=-1)
-        xi = np.ones(slack.shape)
-        np.put_along_axis(xi, np.argmax(slack, axis=-1)[..., None], 0.0, axis=-1)
         x = np.full(built.model.n_variables, np.nan)
         if "bigm_side" in built.model.blocks:
-            x[built.model.blocks["bigm_side"]] = xi
+            x[built.model.blocks["bigm_side"]] = _side_binaries(robot, obstacles)
         return fix_binaries(built.model, x)
 
     return prepare
@@ -142,33 +234,38 @@ def _rejection(solve: Solve) -> str | None:
     return None
 
 
-def check_reaches_optimum(subject: Subject, problem: str) -> str:
-    """Reaches the known optimum of a reference problem (and moves the obstacles it moves)."""
-    ref, solve = reference_solve(subject, problem)
+def _check_optimum(subject: Subject, ref: ReferenceProblem, solve: Solve, label: str, hint: str = "") -> str:
+    """Assert that ``solve`` reached ``ref``'s optimum (status, verification, J, moved obstacles); a note."""
     caps, tol = capabilities(subject), tolerance(subject)
     status = solve.outcome.status
     assert status.has_solution and solve.trajectory is not None, (
-        f"{problem}: expected the optimum J* = {ref.objective:.10g}, got {solve.describe()}; "
-        f"a backend must solve this small problem within {REFERENCE_TIME_LIMIT:g} s"
+        f"{label}: expected the optimum J* = {ref.objective:.10g}, got {solve.describe()}; "
+        f"a backend must solve this small problem within {REFERENCE_TIME_LIMIT:g} s{hint}"
     )
     rejected = _rejection(solve)
-    assert rejected is None, f"{problem}: {rejected}"
+    assert rejected is None, f"{label}: {rejected}{hint}"
     if caps.exact:
         assert status is Status.OPTIMAL, (
-            f"{problem}: reported {status.value}; an exact backend must prove the optimum of a reference problem "
+            f"{label}: reported {status.value}; an exact backend must prove the optimum of a reference problem "
             "(return Status.OPTIMAL when the solver proves it)"
         )
     J = float(solve.result.objective)  # type: ignore[arg-type]
     err = relative_error(J, ref.objective)  # type: ignore[arg-type]
-    hint = ("a J below the optimum means a constraint is not enforced" if J < ref.objective
-            else "the backend stopped short of the optimum or solves a different model")  # type: ignore[operator]
-    assert err <= tol, f"{problem}: J = {J:.10g} but J* = {ref.objective:.10g} (rel. error {err:.2e} > {tol:g}); {hint}"
+    why = ("a J below the optimum means a constraint is not enforced" if J < ref.objective  # type: ignore[operator]
+           else "the backend stopped short of the optimum or solves a different model")
+    assert err <= tol, f"{label}: J = {J:.10g} but J* = {ref.objective:.10g} (rel. error {err:.2e} > {tol:g}); {why}{hint}"
     if caps.exact:
         moved = frozenset(solve.result.moved_obstacles())
         assert moved == ref.moved, (
-            f"{problem}: moves {sorted(moved) or 'nothing'} but the optimum moves {sorted(ref.moved) or 'nothing'}"
+            f"{label}: moves {sorted(moved) or 'nothing'} but the optimum moves {sorted(ref.moved) or 'nothing'}{hint}"
         )
     return f"J = {J:.8g}, J* = {ref.objective:.8g}, rel. error {err:.1e}, {solve.seconds:.2f} s"
+
+
+def check_reaches_optimum(subject: Subject, problem: str) -> str:
+    """Reaches the known optimum of a reference problem (and moves the obstacles it moves)."""
+    ref, solve = reference_solve(subject, problem)
+    return _check_optimum(subject, ref, solve, problem)
 
 
 def _feasible_solves(subject: Subject) -> list[tuple[ReferenceProblem, Solve]]:
@@ -191,23 +288,47 @@ def check_solutions_pass_verify(subject: Subject) -> str:
     return f"{checked} solutions verified"
 
 
+def _report_problems(outcome: BackendResult, actual: float | None, tol: float) -> list[str]:
+    """What is wrong with a result's objective, bound, gap and status, given the objective of its x."""
+    problems = []
+    objective, bound, gap = outcome.objective, outcome.best_bound, outcome.gap
+    if actual is not None and objective is not None and relative_error(objective, actual) > tol:
+        problems.append(f"reported objective {objective:.10g}, but the returned x has 0.5 x'Px + q'x + c = "
+                        f"{actual:.10g} (include the model's constant)")
+    if bound is not None and objective is not None and bound > objective + tol * max(1.0, abs(objective)):
+        problems.append(f"best_bound {bound:.10g} is above the reported objective {objective:.10g} "
+                        "(a lower bound of a minimisation; check its sign)")
+    if gap is not None and not gap >= 0:
+        problems.append(f"gap {gap!r} must be >= 0")
+    expected = relative_gap(objective, bound)
+    if gap is not None and expected is not None and abs(gap - expected) > 1e-6 + 1e-3 * expected:
+        problems.append(f"gap {gap:.6g} is not (objective - bound) / |objective| = {expected:.6g} "
+                        "(a relative gap, not a percentage nor an absolute difference)")
+    if outcome.status is Status.OPTIMAL:
+        if gap is not None and gap > tol:
+            problems.append(f"reported optimal with gap {gap:.3g} > {tol:g}: optimal means proven")
+        if bound is not None and objective is not None and bound < objective - tol * max(1.0, abs(objective)):
+            problems.append(f"reported optimal with best_bound {bound:.10g} below the objective {objective:.10g}: "
+                            "a proven optimum has its bound at the objective (check the bound's sign)")
+    return problems
+
+
 def check_reports_consistent_objective(subject: Subject) -> str:
-    """Reports an objective equal to the solution's and a bound not above the known optimum."""
-    tol, problems = tolerance(subject), []
+    """Reports an objective equal to the solution's, a bound not above the optimum, a consistent gap and status."""
+    tol, problems, checked = tolerance(subject), [], 0
     for ref, solve in _feasible_solves(subject):
         x, outcome = solve.x, solve.outcome
         if x is None or outcome.objective is None:
             continue
+        checked += 1
         actual = solve.built.model.objective_value(x)
-        if relative_error(outcome.objective, actual) > tol:
-            problems.append(f"{ref.name}: reported objective {outcome.objective:.10g}, but the returned x has "
-                            f"0.5 x'Px + q'x + c = {actual:.10g} (include the model's constant)")
+        problems += [f"{ref.name}: {p}" for p in _report_problems(outcome, actual, tol)]
         if outcome.best_bound is not None and outcome.best_bound > ref.objective * (1 + tol) + 1e-9:  # type: ignore[operator]
             problems.append(f"{ref.name}: best_bound {outcome.best_bound:.10g} is above the optimum {ref.objective:.10g}")
-        if outcome.gap is not None and not outcome.gap >= 0:
-            problems.append(f"{ref.name}: gap {outcome.gap!r} must be >= 0")
     assert not problems, "; ".join(problems)
-    return "objective, bound and gap consistent"
+    assert checked, ("no reference problem returned a solution with an objective, so nothing could be compared; "
+                     "see check_reaches_optimum")
+    return f"objective, bound, gap and status consistent on {checked} reference solves"
 
 
 def check_reports_infeasible(subject: Subject) -> str:
@@ -216,22 +337,179 @@ def check_reports_infeasible(subject: Subject) -> str:
     solve = _solve(subject, ref.scene, SolveOptions(time_limit=REFERENCE_TIME_LIMIT))
     assert solve.outcome.status is Status.INFEASIBLE, (
         f"{ref.name} has no solution (proof in modcore.testing.references.infeasible_walled_goal), but the "
-        f"backend reported {solve.describe()}; return Status.INFEASIBLE when the solver proves infeasibility"
+        f"backend reported {solve.describe()}; return Status.INFEASIBLE when the solver proves infeasibility "
+        "(no_solution says only that none was found)"
     )
     return f"infeasible in {solve.seconds:.2f} s"
 
 
+# ---- the time-limit scene: duration, honest status and bound, threads -------------------------------------------
+@dataclass(frozen=True)
+class CpuUse:
+    """How a solve used the CPU: wall and process CPU seconds, and (Linux) CPU run in parallel threads.
+
+    ``overlap`` is the CPU time other threads of the process ran in the same
+    0.1 s windows as the busiest one (sampled from ``/proc/<pid>/task`` by a
+    helper process, so a solver that holds the GIL is still seen); None where
+    ``/proc`` is missing.  ``threads`` counts the threads that ran at all.
+    """
+
+    wall: float
+    cpu: float
+    overlap: float | None = None
+    sampled: float | None = None
+    threads: int | None = None
+
+    def describe(self) -> str:
+        """One line: wall, CPU, cores on average, parallel CPU."""
+        text = f"{self.cpu:.2f} s of CPU in {self.wall:.2f} s ({self.cpu / max(self.wall, 1e-9):.2f} cores on average)"
+        if self.overlap is not None:
+            text += f", {self.overlap:.2f} s of it in parallel threads ({self.threads} threads ran)"
+        return text
+
+
+_SAMPLER = r"""
+import json, os, select, sys
+pid, period = sys.argv[1], float(sys.argv[2])
+def read():
+    ticks = {}
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return ticks
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                rest = f.read().rsplit(")", 1)[1].split()
+            ticks[tid] = int(rest[11]) + int(rest[12])
+        except (OSError, IndexError, ValueError):
+            pass
+    return ticks
+previous = read()
+print("ready", flush=True)
+overlap = total = 0
+ran = set()
+while True:
+    readable, _, _ = select.select([sys.stdin], [], [], period)
+    stop = bool(readable) and not sys.stdin.readline()
+    now = read()
+    deltas = [v - previous.get(t, 0) for t, v in now.items() if v > previous.get(t, 0)]
+    ran |= {t for t, v in now.items() if v > previous.get(t, 0)}
+    previous.update(now)
+    if deltas:
+        total += sum(deltas)
+        overlap += sum(deltas) - max(deltas)
+    if stop:
+        break
+hz = os.sysconf("SC_CLK_TCK")
+print(json.dumps({"overlap": overlap / hz, "total": total / hz, "threads": len(ran)}), flush=True)
+"""
+
+
+class CpuWatch:
+    """Context manager measuring :class:`CpuUse` of the code it runs (the helper process runs only meanwhile)."""
+
+    def __enter__(self) -> "CpuWatch":
+        self.use: CpuUse | None = None
+        self._proc = None
+        if os.path.isdir(f"/proc/{os.getpid()}/task"):
+            try:
+                self._proc = subprocess.Popen([sys.executable, "-c", _SAMPLER, str(os.getpid()), "0.1"],
+                                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                assert self._proc.stdout is not None
+                self._proc.stdout.readline()
+            except OSError:
+                self._proc = None
+        self._wall, self._cpu = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        wall, cpu = time.perf_counter() - self._wall, time.process_time() - self._cpu
+        overlap = sampled = threads = None
+        if self._proc is not None:
+            try:
+                out, _ = self._proc.communicate("", timeout=10)
+                data = json.loads(out.strip().splitlines()[-1])
+                overlap, sampled, threads = float(data["overlap"]), float(data["total"]), int(data["threads"])
+            except (subprocess.TimeoutExpired, ValueError, IndexError, KeyError):
+                self._proc.kill()
+        self.use = CpuUse(wall, cpu, overlap, sampled, threads)
+
+
+class _Watched:
+    """The backend under test with every solve watched for its CPU use (``use`` of the last solve)."""
+
+    def __init__(self, backend: Backend) -> None:
+        self.backend = backend
+        self.name = backend.name
+        self.capabilities = backend.capabilities
+        self.use: CpuUse | None = None
+
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        with CpuWatch() as watch:
+            outcome = self.backend.solve(model, options)
+        self.use = watch.use
+        return outcome
+
+
+@dataclass
+class _LimitSolve:
+    """The solve of the time-limit scene with ``TIME_LIMIT`` and ``threads = 1``, and its CPU use."""
+
+    solve: Solve
+    use: CpuUse | None
+
+
+def _limit_solve(subject: Subject) -> _LimitSolve:
+    """The (cached) solve of the time-limit scene, limit ``TIME_LIMIT``, ``threads = 1``, watched."""
+
+    def compute() -> _LimitSolve:
+        watched = _Watched(subject.make())
+        solve = _solve(subject, time_limit_scene(), SolveOptions(time_limit=TIME_LIMIT, threads=1), backend=watched)
+        _remember(solve, f"{subject.name}'s {TIME_LIMIT:g} s solve")
+        return _LimitSolve(solve, watched.use)
+
+    return cached((subject.key(), "time_limit"), compute)
+
+
+_KNOWN: dict[str, dict[str, float]] = {}
+"""Verified objectives of the time-limit scene seen in this process (``{scene: {source: J}}``)."""
+
+
+def _remember(solve: Solve, source: str) -> None:
+    """Note a verified solution of ``solve``'s scene (any backend's): every honest bound is below it."""
+    if solve.trajectory is not None and solve.verification is not None and solve.verification.ok \
+            and solve.result.objective is not None:
+        _KNOWN.setdefault(solve.scene.name, {})[source] = float(solve.result.objective)
+
+
+def known_solutions(scene: Scene) -> dict[str, float]:
+    """``{source: J}`` of the verified solutions of ``scene`` the suite knows: standing still, the dive, any solve's."""
+    known = {"standing still": stand_still_objective(scene)}
+    dive = dive_solution(scene)
+    if dive is not None:
+        known["the greedy dive of modcore.testing.checks_backend.dive_solution"] = float(dive.objective)  # type: ignore[arg-type]
+    known.update(_KNOWN.get(scene.name, {}))
+    return known
+
+
 def check_respects_time_limit(subject: Subject, limit: float = TIME_LIMIT) -> str:
-    """Returns within ``1.1 x limit + 2`` s, with an incumbent as ``feasible`` or as ``no_solution``."""
-    solve = _solve(subject, time_limit_scene(), SolveOptions(time_limit=limit))
+    """Returns within ``1.1 x limit + 2`` s, as ``feasible`` (verified incumbent) or ``no_solution``, never ``optimal``."""
+    solve = _limit_solve(subject).solve
     allowed = 1.1 * limit + 2.0
     assert solve.seconds <= allowed, (
         f"with time_limit = {limit:g} s the backend returned after {solve.seconds:.2f} s (allowed {allowed:.1f} s); "
         "pass SolveOptions.time_limit to the solver, minus the time spent building"
     )
     status = solve.outcome.status
-    assert status in (Status.OPTIMAL, Status.FEASIBLE, Status.NO_SOLUTION), (
-        f"stopped by the time limit it reported {status.value}; report feasible (with the incumbent) or no_solution"
+    allowed_status = [Status.FEASIBLE, Status.NO_SOLUTION]
+    if not capabilities(subject).binary:
+        allowed_status.append(Status.OPTIMAL)  # it is given the QP of one side choice: that it may prove
+    assert status in allowed_status, (
+        f"on {solve.scene.name} (560 binaries, not proved by SCIP in 30 s) with a {limit:g} s limit it reported "
+        f"{status.value}; a solve stopped by its limit is feasible (with the incumbent) or no_solution"
+        + ("; optimal only when the solver proved it, which no solver does here in seconds (map the solver's "
+           "time-limit status to feasible)" if status is Status.OPTIMAL else "")
     )
     if status.has_solution:
         assert solve.trajectory is not None, f"reported {status.value} without a solution vector"
@@ -240,119 +518,556 @@ def check_respects_time_limit(subject: Subject, limit: float = TIME_LIMIT) -> st
     return f"{status.value} after {solve.seconds:.2f} s (limit {limit:g} s)"
 
 
+def check_reports_honest_bound(subject: Subject) -> str:
+    """Stopped by the limit, claims no proof: ``best_bound`` below every known solution and its objective, gap 0 only if optimal."""
+    solve = _limit_solve(subject).solve
+    outcome, scene = solve.outcome, solve.scene
+    known = known_solutions(scene)
+    source, lowest = min(known.items(), key=lambda item: item[1])
+    problems = []
+    if outcome.status is Status.OPTIMAL:
+        problems.append(f"reported optimal after a {TIME_LIMIT:g} s limit on {scene.name}, which no solver proves "
+                        "in seconds: a limit stop is feasible or no_solution")
+    actual = None if solve.x is None else solve.built.model.objective_value(solve.x)
+    problems += _report_problems(dataclasses.replace(outcome, status=Status.FEASIBLE), actual, tolerance(subject))
+    bound, gap = outcome.best_bound, outcome.gap
+    if bound is not None and bound > lowest + 1e-6 * max(1.0, abs(lowest)):
+        problems.append(f"best_bound {bound:.10g} is above J = {lowest:.10g} of a verified solution ({source}): "
+                        "it bounds nothing (report the solver's dual bound, not the incumbent)")
+    proven = gap is not None and gap <= 1e-9 or (bound is not None and outcome.objective is not None
+                                                   and bound >= outcome.objective - 1e-9 * max(1.0, abs(outcome.objective)))
+    if proven and outcome.status is not Status.OPTIMAL and outcome.objective is not None:
+        problems.append(f"reported gap {gap!r} (bound {bound!r}, objective {outcome.objective:.10g}) with status "
+                        f"{outcome.status.value}: a zero gap is a proof of optimality, which a {TIME_LIMIT:g} s stop "
+                        "on this scene is not (report the solver's own dual bound and the gap to it)")
+    assert not problems, "; ".join(problems)
+    shown = "no bound" if bound is None else f"bound {bound:.6g}"
+    return (f"{outcome.status.value}, {shown} <= J = {lowest:.6g} ({source}), gap "
+            f"{'n/a' if gap is None else f'{gap:.3g}'}; {len(known)} known solutions")
+
+
+def check_honours_threads(subject: Subject) -> str:
+    """With ``threads = 1``, uses one core: no two threads run at once, process CPU <= wall time."""
+    limit = _limit_solve(subject)
+    use = limit.use
+    assert use is not None, "the CPU use of the solve was not measured (the suite's watch failed)"
+    problems = []
+    if use.cpu > 1.25 * use.wall + 0.25:
+        problems.append(f"the process used {use.cpu:.2f} s of CPU in {use.wall:.2f} s of wall time")
+    if use.overlap is not None and use.overlap > max(THREAD_OVERLAP, 0.15 * (use.sampled or 0.0)):
+        problems.append(f"{use.overlap:.2f} s of CPU ran in threads alongside the busiest one ({use.threads} threads ran)")
+    assert not problems, (
+        f"with threads = 1 on {limit.solve.scene.name} ({TIME_LIMIT:g} s limit): " + "; ".join(problems)
+        + "; pass SolveOptions.threads to the solver as its thread or worker count"
+    )
+    how = "" if use.overlap is not None else " (no /proc here: only process CPU against wall time was compared)"
+    return f"threads = 1: {use.describe()}{how}"
+
+
 def check_same_seed_same_answer(subject: Subject) -> str:
-    """Two solves with the same seed give the same status, objective and trajectory."""
-    ref = reference_problem("corridor_small")
-    options = SolveOptions(time_limit=REFERENCE_TIME_LIMIT, seed=7)
+    """Two solves with the same seed give the same status, objective and trajectory (both must have one)."""
+    ref = reference_problem(SEED_PROBLEM)
+    options = SolveOptions(time_limit=REFERENCE_TIME_LIMIT, seed=SEED)
     first, second = (_solve(subject, ref.scene, options) for _ in range(2))
     assert first.outcome.status is second.outcome.status, (
         f"same seed, different status: {first.outcome.status.value} then {second.outcome.status.value}"
     )
-    if first.trajectory is not None and second.trajectory is not None:
-        a, b = first.result.objective, second.result.objective
-        assert relative_error(a, b) <= 1e-9, f"same seed, different objectives: {a!r} then {b!r}; pass the seed on"  # type: ignore[arg-type]
-        worst = float(np.max(np.abs(first.result.robot - second.result.robot)))  # type: ignore[operator]
-        assert worst <= 1e-6, f"same seed, robot trajectories differ by up to {worst:.2e}"
-    return f"{first.outcome.status.value} twice, J = {first.result.objective}"
+    assert first.trajectory is not None and second.trajectory is not None, (
+        f"{ref.name} with seed {SEED}: no trajectories to compare ({first.describe()}; {second.describe()}); "
+        "a backend must solve this small problem"
+    )
+    a, b = first.result.objective, second.result.objective
+    assert relative_error(a, b) <= 1e-9, (  # type: ignore[arg-type]
+        f"same seed {SEED}, different objectives on {ref.name}: {a!r} then {b!r}; pass the seed on to the solver "
+        "(SolveOptions.seed) and take no other randomness"
+    )
+    robot = float(np.max(np.abs(first.result.robot - second.result.robot)))  # type: ignore[operator]
+    obstacles = float(np.max(np.abs(first.result.obstacle_array(ref.scene) - second.result.obstacle_array(ref.scene)),
+                             initial=0.0))
+    assert max(robot, obstacles) <= 1e-6, (
+        f"same seed {SEED} on {ref.name}: the robot trajectories differ by up to {robot:.2e}, the obstacles' by "
+        f"{obstacles:.2e}; pass the seed on to the solver and take no other randomness"
+    )
+    return f"{first.outcome.status.value} twice, J = {a}, trajectories equal"
+
+
+def check_answers_each_model(subject: Subject) -> str:
+    """Two models with the same name and size but different data, one instance: each gets its own optimum."""
+    backend = subject.make()
+    options = SolveOptions(time_limit=REFERENCE_TIME_LIMIT)
+    notes, sizes = [], set()
+    for name in ("one_obstacle", "fixed_obstacle"):
+        ref = reference_problem(name)
+        solve = _solve(subject, ref.scene, options, backend=backend, rename="same_name")
+        sizes.add((solve.built.model.n_variables, solve.built.model.n_rows, solve.built.model.n_binaries))
+        notes.append(_check_optimum(subject, ref, solve, f"{name} (solved second, as model 'same_name')"
+                                    if notes else name,
+                                    "" if not notes else "; the model before it had the same name and size: "
+                                    "an answer cached by name or size is stale"))
+    assert len(sizes) == 1, f"suite error: the two models differ in size {sorted(sizes)}, so the check shows nothing"
+    return "; ".join(notes)
+
+
+# ---- warm start ----------------------------------------------------------------------------------------------
+def dive_solution(scene: Scene) -> Result | None:
+    """A good verified solution of ``scene`` without any backend: a greedy dive through side choices (cached).
+
+    From the QP without separation (:mod:`modcore.testing.enumeration`'s own
+    model, solved by Clarabel), the most overlapping (obstacle, step) pair is
+    fixed to the side whose QP is cheapest, until nothing overlaps.  No
+    backend under test is involved, and the result is checked by
+    ``modcore.verify``; on the time-limit scene it takes 33 QPs (0.4 s) and
+    gives ``J = 1.0532`` (SCIP's best after 40 s: 1.0266; standing still: 180).
+    """
+    return cached(("dive", scene.name), lambda: _dive(scene))
+
+
+def _dive(scene: Scene) -> Result | None:
+    from modcore.testing.enumeration import SEPARATION_TOLERANCE, _Problem
+    from modcore.verify import verify
+
+    problem = _Problem(scene)
+    sides: dict[tuple[int, int], int] = {}
+    solved = problem.solve(sides)
+    for _ in range(4 * len(scene.obstacles) * scene.horizon):
+        if solved is None:
+            return None
+        overlap, pair = problem.worst_overlap(solved[1])
+        if overlap <= SEPARATION_TOLERANCE:
+            break
+        trials = [(problem.solve({**sides, pair: side}), side) for side in range(4)]  # type: ignore[dict-item]
+        feasible = [(t, side) for t, side in trials if t is not None]
+        if not feasible:
+            return None
+        solved, side = min(feasible, key=lambda item: item[0][0])  # type: ignore[index]
+        sides[pair] = side  # type: ignore[index]
+    else:
+        return None
+    x, lay = solved[1], problem.layout
+    result = Result(scene.name, Status.FEASIBLE, "dive", "sides", {}, scene.tau, 0.0, robot=x[lay.robot],
+                    controls=x[lay.controls], obstacles={o.name: x[lay.obstacles][i] for i, o in enumerate(scene.obstacles)},
+                    robot_model=scene.robot.model)
+    dynamics = reference_plugin("dynamics", scene.robot.model)
+    report = verify(scene, result, dynamics)
+    if not report.ok:
+        return None
+    result.recompute_costs(scene, dynamics)
+    return result
+
+
+def _complete_start(scene: Scene, start: Result) -> np.ndarray:
+    """The big-M model's complete start vector of ``start``: its trajectory and the side binaries it implies."""
+    from modcore.formulation import build_model
+    from modcore.warm_start import warm_start_vector
+
+    built = build_model(scene, reference_plugin("dynamics", scene.robot.model), reference_plugin("dynamics", "obstacle"),
+                        _bigm())
+    x = warm_start_vector(built, start)
+    x[built.model.blocks["bigm_side"]] = _side_binaries(np.asarray(start.robot)[:, :2],
+                                                        start.obstacle_array(scene)[:, :, :2])
+    return x
+
+
+def _warm_solve(subject: Subject) -> tuple[Result, Solve]:
+    """The (cached) solve of the time-limit scene started at the dive's complete point."""
+    scene = time_limit_scene()
+    start = dive_solution(scene)
+    assert start is not None, "suite error: the dive found no solution of the time-limit scene"
+
+    def compute() -> Solve:
+        backend = subject.make()
+        options = SolveOptions(time_limit=WARM_START_LIMIT, warm_start=_complete_start(scene, start))
+        fix = None if backend.capabilities.binary else _fixed_sides(scene, start)
+        solve = solve_scene(scene, backend, _bigm(), options, prepare=fix)
+        _remember(solve, f"{subject.name}'s warm-started solve")
+        return solve
+
+    return start, cached((subject.key(), "warm_start"), compute)
 
 
 def check_accepts_warm_start(subject: Subject) -> str:
-    """Uses a warm start: never returns worse than it, and keeps the optimum when started at it."""
-    scene = time_limit_scene()
-    start_j = stand_still_objective(scene)
-    solve = _solve(subject, scene, SolveOptions(time_limit=2.0), warm_start=stand_still_result(scene))
+    """Keeps a complete warm start (never returns worse); from a partial one (NaN binaries) returns no worse."""
+    start, solve = _warm_solve(subject)
+    start_j = float(start.objective)  # type: ignore[arg-type]
     assert solve.outcome.status.has_solution and solve.result.objective is not None, (
-        f"warm-started with a feasible point (standing still, J = {start_j:g}) and a 2 s limit it returned "
-        f"{solve.describe()}; a backend that declares warm_start must keep the start as its incumbent"
+        f"warm-started at a complete feasible point (J = {start_j:.6g}) with a {WARM_START_LIMIT:g} s limit it "
+        f"returned {solve.describe()}; a backend that declares warm_start must keep the start as its incumbent"
     )
-    assert solve.result.objective <= start_j * (1 + 1e-6), (
-        f"warm-started at J = {start_j:g} it returned J = {solve.result.objective:.6g}, worse than its start: "
-        "the warm start was not used (pass it to the solver as a MIP start; NaN marks values left to the solver)"
+    rejected = _rejection(solve)
+    assert rejected is None, f"warm-started: {rejected}"
+    assert solve.result.objective <= start_j * (1 + 1e-6) + 1e-9, (
+        f"warm-started at a complete feasible point (J = {start_j:.6g}) it returned J = {solve.result.objective:.6g}, "
+        f"worse than its start: the start was dropped or misread (a cold {WARM_START_LIMIT:g} s solve is far worse); "
+        "hand it to the solver as a MIP start, value j to variable j"
     )
-    ref, cold = reference_solve(subject, "corridor_small")
-    if cold.trajectory is not None:
-        warm = _solve(subject, ref.scene, SolveOptions(time_limit=REFERENCE_TIME_LIMIT), warm_start=cold.result)
-        assert warm.outcome.status is cold.outcome.status and warm.result.objective is not None, (
-            f"started at its own optimum of {ref.name} it returned {warm.describe()}"
-        )
-        err = relative_error(warm.result.objective, ref.objective)  # type: ignore[arg-type]
-        assert err <= tolerance(subject), f"started at the optimum of {ref.name} it returned J = {warm.result.objective}"
-    return f"J = {solve.result.objective:.6g} from a start at J = {start_j:g} in 2 s"
+    scene = time_limit_scene()
+    still = stand_still_objective(scene)
+    backend = subject.make()
+    fix = None if backend.capabilities.binary else _fixed_sides(scene)
+    partial = solve_scene(scene, backend, _bigm(), SolveOptions(time_limit=WARM_START_LIMIT),
+                          warm_start=stand_still_result(scene), prepare=fix)
+    assert partial.outcome.status.has_solution and partial.result.objective is not None, (
+        f"warm-started at standing still (J = {still:g}; the encoding's binaries NaN, left to the solver) it "
+        f"returned {partial.describe()}; complete the start's NaN values and keep it"
+    )
+    assert _rejection(partial) is None, f"warm-started at standing still: {_rejection(partial)}"
+    assert partial.result.objective <= still * (1 + 1e-6), (
+        f"warm-started at standing still (J = {still:g}, binaries NaN) it returned J = "
+        f"{partial.result.objective:.6g}, worse than its start: NaN marks values left to the solver, the rest is a "
+        "solution to complete"
+    )
+    _remember(partial, f"{subject.name}'s solve from standing still")
+    return (f"J = {solve.result.objective:.6g} from a complete start at J = {start_j:.6g}, J = "
+            f"{partial.result.objective:.6g} from standing still (J = {still:g}), {WARM_START_LIMIT:g} s each")
 
 
-class _FeatureProbe(CollisionEncoding):
-    """A probe encoding that requires one backend feature (it is refused before it is ever solved)."""
+# ---- probe encodings: one backend feature each -------------------------------------------------------------------
+SIDES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))
+"""(axis, sign) of the four sides of an obstacle: right, left, above, below."""
 
-    name = "feature_probe"
-    description = "conformance probe: requires a backend feature"
-    requires = frozenset({"binary"})
+
+def _big_m(model: MIQPModel, context: CollisionContext) -> float:
+    """One M from the model's bounds of the positions: the largest ``R - sign (p - o)`` can be."""
+    lb, ub = model.lb, model.ub
+    robot, obstacle = context.robot_position, context.obstacle_position
+    reach = [max(ub[robot[:, a]].max() - lb[obstacle[:, :, a]].min(), ub[obstacle[:, :, a]].max() - lb[robot[:, a]].min())
+             for a in (0, 1)]
+    big_m = float(context.separation.max() + max(reach))
+    if not np.isfinite(big_m):
+        raise ModcoreError("probe encoding: positions are unbounded, so no finite M exists")
+    return big_m
+
+
+class _Probe(CollisionEncoding):
+    """Base of the probe encodings: the paper's big-M separation, or a variant using one backend feature."""
+
+    name = "probe"
+    description = "conformance probe"
+
+    def _terms(self, context: CollisionContext, side: int) -> list[tuple[Any, np.ndarray]]:
+        axis, sign = SIDES[side]
+        n, S = context.n_obstacles, len(context.steps)
+        robot = np.broadcast_to(context.robot_position[context.steps][None, :, axis], (n, S))
+        return [(sign, robot), (-sign, context.obstacle_position[:, context.steps, axis])]
+
+    def _separation(self, context: CollisionContext) -> np.ndarray:
+        return np.broadcast_to(context.separation[:, None], (context.n_obstacles, len(context.steps)))
+
+    def _big_m_rows(self, model: MIQPModel, context: CollisionContext, lazy: bool = False) -> np.ndarray:
+        """Big-M rows in the block ``bigm_side`` ``(n, S, 4)`` (so the suite can fix them for a QP backend)."""
+        n, S = context.n_obstacles, len(context.steps)
+        big_m = _big_m(model, context)
+        xi = model.add_variables("bigm_side", (n, S, 4), binary=True)
+        for j in range(4):
+            model.add_rows(f"{self.name}_separation", self._terms(context, j) + [(big_m, xi[:, :, j])],
+                           lower=self._separation(context), lazy=lazy)
+        model.add_rows(f"{self.name}_one_side", [(1.0, xi[:, :, j]) for j in range(4)], upper=3.0)
+        return xi
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
-        return EncodingReport(0, 0)
+        if context.n_obstacles == 0:
+            return EncodingReport(0, 0)
+        before, binaries = model.n_rows, model.n_binaries
+        self._add(model, context)
+        return EncodingReport(model.n_binaries - binaries, model.n_rows - before)
+
+    def _add(self, model: MIQPModel, context: CollisionContext) -> None:
+        self._big_m_rows(model, context)
 
 
-def _needs(feature: str) -> CollisionEncoding:
-    """An instance of a probe encoding whose ``requires`` adds ``feature``."""
-    probe = type(f"Needs_{feature}", (_FeatureProbe,), {"requires": frozenset({"binary", feature})})
-    return probe()
+class IndicatorProbe(_Probe):
+    """Separation by indicator rows of both values: ``z = 1 ->`` right / left holds, ``y = 0 ->`` above / below holds.
+
+    At least one side per pair: ``z_r + z_l + (1 - y_a) + (1 - y_b) >= 1``.
+    Treated as always on, the rows ask for all four sides (infeasible);
+    dropped, or with the value ignored (``y = 0`` read as ``y = 1``), they
+    separate nothing and ``J`` falls below ``J*``.
+    """
+
+    name = "probe_indicator"
+    description = "conformance probe: indicator rows active at 1 (right, left) and at 0 (above, below)"
+    requires = frozenset({"binary", "indicator"})
+
+    def _add(self, model: MIQPModel, context: CollisionContext) -> None:
+        n, S = context.n_obstacles, len(context.steps)
+        z = model.add_variables("probe_indicator_on", (n, S, 2), binary=True)
+        y = model.add_variables("probe_indicator_off", (n, S, 2), binary=True)
+        for j in range(2):
+            model.add_rows("probe_indicator_when_1", self._terms(context, j), lower=self._separation(context),
+                           indicator=(z[:, :, j], 1.0))
+        for j in range(2):
+            model.add_rows("probe_indicator_when_0", self._terms(context, 2 + j), lower=self._separation(context),
+                           indicator=(y[:, :, j], 0.0))
+        model.add_rows("probe_indicator_one_side", [(1.0, z[:, :, 0]), (1.0, z[:, :, 1]), (-1.0, y[:, :, 0]),
+                                                    (-1.0, y[:, :, 1])], lower=-1.0)
+
+
+class LazyProbe(_Probe):
+    """The paper's big-M with every separation row marked lazy: added on demand or up front, the same problem."""
+
+    name = "probe_lazy"
+    description = "conformance probe: big-M with lazy separation rows"
+    requires = frozenset({"binary", "lazy"})
+
+    def _add(self, model: MIQPModel, context: CollisionContext) -> None:
+        self._big_m_rows(model, context, lazy=True)
+
+
+class CutsProbe(_Probe):
+    """Big-M with cuts whose wrong reading cuts off the optimum (``objective_floor`` = J* of the problem).
+
+    - an objective row ``sum_j term_j(x) >= (1 - CUT_MARGIN) J* - c``: every
+      solution has ``J >= J*`` (``c`` is the model's constant), and the row is
+      nearly tight at the optimum; read as ``<=`` it leaves no solution;
+    - cone rows on the robot's positions, ``sum_t x_t^2 <= e * s`` with ``s``
+      fixed at 2 and ``e`` at half the largest value the position bounds
+      allow, and ``sum_t y_t^2 <= e'`` (no scale): they hold at every point of
+      the boxes; read as ``>=`` they ask every step to sit at a corner of its
+      box, which the fixed start does not.
+    """
+
+    name = "probe_cuts"
+    description = "conformance probe: big-M with an objective row and cone rows"
+    requires = frozenset({"binary", "cuts"})
+    option_defaults = {"objective_floor": None}
+    option_help = {"objective_floor": "J* of the problem: the objective row asks J >= (1 - 1e-3) J*"}
+
+    def _add(self, model: MIQPModel, context: CollisionContext) -> None:
+        floor = self.options["objective_floor"]
+        if floor is not None and model.is_separable:
+            terms = np.flatnonzero((model.P.diagonal() != 0) | (model.q != 0))
+            model.add_objective_rows("probe_objective_floor", [(1.0, j) for j in terms], [],
+                                     [floor - CUT_MARGIN * abs(floor) - model.constant])
+        robot = context.robot_position
+        for axis, scaled in ((0, True), (1, False)):
+            cols = robot[:, axis]
+            most = float(np.sum(np.maximum(model.lb[cols] ** 2, model.ub[cols] ** 2)))
+            if not np.isfinite(most):
+                continue
+            scale = 2.0 if scaled else 1.0
+            e = model.add_variables(f"probe_cone_{'xy'[axis]}", 1, most / scale, most / scale)
+            s = model.add_variables(f"probe_cone_scale_{'xy'[axis]}", 1, scale, scale) if scaled else None
+            model.add_cone_rows(f"probe_cone_{'xy'[axis]}", [(1.0, j) for j in cols], e, s)
+        self._big_m_rows(model, context)
+
+
+FEATURE_PROBLEMS = {"indicator": "fixed_obstacle", "lazy": "one_obstacle", "cuts": "fig2_small"}
+"""The reference problem each feature probe solves (the optimum of ``fixed_obstacle`` passes left, below and right:
+indicator rows of both values)."""
+
+
+def _probe(feature: str, ref: ReferenceProblem) -> CollisionEncoding:
+    probes: dict[str, Callable[[], CollisionEncoding]] = {
+        "indicator": IndicatorProbe, "lazy": LazyProbe,
+        "cuts": functools.partial(CutsProbe, objective_floor=ref.objective),
+    }
+    return probes[feature]()
+
+
+def _feature_check(subject: Subject, feature: str) -> str:
+    ref = reference_problem(FEATURE_PROBLEMS[feature])
+    probe = _probe(feature, ref)
+    solve = _solve(subject, ref.scene, SolveOptions(time_limit=REFERENCE_TIME_LIMIT), encoding=probe)
+    hint = (f" (the model is {ref.name} with the separation of the probe encoding {type(probe).__name__} of "
+            f"modcore.testing.checks_backend: {(type(probe).__doc__ or '').strip().splitlines()[0]})")
+    return f"{probe.name}: " + _check_optimum(subject, ref, solve, f"{ref.name} with {feature} rows", hint)
+
+
+def check_uses_indicator_rows(subject: Subject) -> str:
+    """Only if ``indicator``: a reference problem separated by indicator rows (active at 1 and at 0) reaches ``J*``."""
+    return _feature_check(subject, "indicator")
+
+
+def check_uses_lazy_rows(subject: Subject) -> str:
+    """Only if ``lazy``: a reference problem whose separation rows are all lazy reaches ``J*`` (the rows are enforced)."""
+    return _feature_check(subject, "lazy")
+
+
+def check_uses_cuts(subject: Subject) -> str:
+    """Only if ``cuts``: a reference problem with an objective row and cone rows (read with their sense) reaches ``J*``."""
+    return _feature_check(subject, "cuts")
+
+
+_FEATURE_CHECKS = {"indicator": check_uses_indicator_rows, "lazy": check_uses_lazy_rows, "cuts": check_uses_cuts}
+
+
+# ---- features it does not declare --------------------------------------------------------------------------------
+def _direct_model(subject: Subject, feature: str, ref: ReferenceProblem) -> tuple[MIQPModel, SolveOptions]:
+    """The model (and options) of ``ref`` that needs ``feature``, as the backend would get it past the planner."""
+    from modcore.formulation import build_model
+
+    encoding = _probe(feature, ref) if feature in _FEATURE_CHECKS else _bigm()
+    built = build_model(ref.scene, reference_plugin("dynamics", ref.scene.robot.model),
+                        reference_plugin("dynamics", "obstacle"), encoding)
+    options = SolveOptions(time_limit=REFERENCE_TIME_LIMIT)
+    if feature == "warm_start":
+        found = cached(("enumeration", ref.scene.name), lambda: _enumerate_or_none(ref.scene))
+        start = Result(ref.name, Status.FEASIBLE, "enumeration", "sides", {}, ref.scene.tau, 0.0, robot=found.robot,
+                       controls=found.controls, obstacles={o.name: found.obstacles[i] for i, o in
+                                                           enumerate(ref.scene.obstacles)})
+        options = dataclasses.replace(options, warm_start=_complete_start(ref.scene, start))
+    keeps_binaries = feature in ("binary", "indicator") or capabilities(subject).binary
+    model = built.model if keeps_binaries else _fixed_sides(ref.scene)(built)
+    return model, options
+
+
+def _wrong_answer(outcome: Any, model: MIQPModel, ref: ReferenceProblem, tol: float) -> str | None:
+    """What is wrong with a direct call's answer on a feasible model of optimum ``J*`` (None: nothing)."""
+    if not isinstance(outcome, BackendResult):
+        return f"returned {type(outcome).__name__}, not a BackendResult"
+    if outcome.status in (Status.ERROR, Status.NO_SOLUTION):
+        return None  # it claims nothing
+    if outcome.status is Status.INFEASIBLE:
+        return "reported infeasible, but the model has a solution (the reference optimum)"
+    if outcome.x is None or np.shape(outcome.x) != (model.n_variables,):
+        return f"reported {outcome.status.value} without a solution vector of {model.n_variables} values"
+    x = np.asarray(outcome.x, float)
+    violation = model.max_violation(x)
+    if violation > FEASIBILITY:
+        return f"returned {outcome.status.value} with a point violating the model by {violation:.3g}"
+    J = model.objective_value(x)
+    if J < ref.objective * (1 - tol) - 1e-9 or (outcome.status is Status.OPTIMAL  # type: ignore[operator]
+                                                 and relative_error(J, ref.objective) > tol):  # type: ignore[arg-type]
+        return f"returned {outcome.status.value} with J = {J:.10g}, but J* = {ref.objective:.10g}"
+    return None
 
 
 def check_refuses_outside_capabilities(subject: Subject) -> str:
-    """Refuses, with a CapabilityError naming it, a model that needs a feature it does not declare."""
-    missing, notes = _missing_features(subject), []
-    scene = reference_problem("one_obstacle").scene
-    bigm = reference_plugin("encoding", REFERENCE_ENCODING)
-    for feature in missing:
-        model_feature = feature in ("binary", "quadratic_objective", "warm_start")
-        encoding = bigm if model_feature else _needs(feature)
-        warm = stand_still_result(scene) if feature == "warm_start" else None
+    """Called directly on a model needing a feature it does not declare, it raises ModcoreError or answers correctly."""
+    ref = reference_problem("fixed_obstacle")
+    tol, notes, problems = tolerance(subject), [], []
+    for feature in _missing_features(subject):
+        model, options = _direct_model(subject, feature, ref)
         try:
-            solve_scene(scene, subject.make(), encoding, SolveOptions(time_limit=10.0), warm_start=warm)
-        except CapabilityError as exc:
-            text = str(exc)
-            assert subject.name in text and feature.split("_")[0] in text, (
-                f"refused a model needing {feature} with an unclear message: {text!r}"
-            )
-            notes.append(feature)
+            outcome = subject.make().solve(model, options)
+        except ModcoreError as exc:
+            notes.append(f"{feature}: refused ({type(exc).__name__})")
+            continue
+        wrong = _wrong_answer(outcome, model, ref, tol)
+        if wrong is not None:
+            problems.append(f"{feature.replace('_', ' ')}: {wrong}")
         else:
-            raise AssertionError(f"a model needing {feature} was accepted, but the backend does not declare it")
-    for feature in set(missing) & {"binary", "quadratic_objective"}:
-        built_scene = reference_problem("one_obstacle").scene
-        _direct_call_is_safe(subject, built_scene, bigm, feature)
-    return "refused: " + ", ".join(notes)
+            notes.append(f"{feature}: {outcome.status.value}")
+    assert not problems, (
+        f"called directly (past the planner's capability check) on {ref.name} with features it does not declare: "
+        + "; ".join(problems) + " -- raise modcore.errors.CapabilityError for what the backend cannot take "
+        "(indicator rows treated as plain rows are wrong), or handle it correctly (lazy rows up front, cuts ignored)"
+    )
+    return "; ".join(notes)
 
 
-def _direct_call_is_safe(subject: Subject, scene, encoding, feature: str) -> None:  # type: ignore[no-untyped-def]
-    """Called directly, past the capability check, the backend must not return a wrong answer."""
-    from modcore.formulation import build_model
+# ---- mip_gap ---------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GapProbe:
+    """A model on which a gap comes at once and the proof never: a market split problem (Cornuejols-Dawande).
 
-    built = build_model(scene, reference_plugin("dynamics", scene.robot.model),
-                        reference_plugin("dynamics", "obstacle"), encoding)
-    try:
-        outcome = subject.make().solve(built.model, SolveOptions(time_limit=10.0))
-    except ModcoreError:
-        return
-    if outcome.status.has_solution and outcome.x is not None:
-        violation = built.model.max_violation(np.asarray(outcome.x, float))
-        assert violation <= 1e-5, (
-            f"called directly on a model with {feature.replace('_', ' ')}, which it does not declare, it returned "
-            f"{outcome.status.value} with a point violating the model by {violation:.3g}; raise CapabilityError instead"
-        )
+    ``minimise C + sum_i (s+_i + s-_i)`` subject to ``a_i x + s+_i - s-_i =
+    b_i`` for 4 rows of 30 binaries with coefficients in 0..99 and ``b_i =
+    floor(sum_j a_ij / 2)``, ``C = 100``.  The LP relaxation splits every
+    row exactly (slack 0, bound ``C``) and keeps doing so deep in the tree:
+    branch and bound needs millions of nodes to prove the optimum (SCIP had
+    bound 100 after 20 s and 10^5 nodes), while a rounding heuristic finds an
+    incumbent within 25 % of ``C`` at the root (SCIP: ``J = 124`` after 0.03 s,
+    gap 0.19).  ``optimum`` is computed exactly, apart from any solver, by
+    :func:`closest_split` (meet in the middle over the 2^30 choices).
+    """
+
+    model: MIQPModel
+    optimum: float
+    constant: float
+
+
+def gap_probe(rows: int = 4, columns: int = 30, seed: int = 1, constant: float = 100.0) -> GapProbe:
+    """The (cached) :class:`GapProbe`."""
+    return cached(("gap_probe", rows, columns, seed, constant), lambda: _gap_probe(rows, columns, seed, constant))
+
+
+def _gap_probe(rows: int, columns: int, seed: int, constant: float) -> GapProbe:
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, 100, size=(rows, columns)).astype(float)
+    b = np.floor(a.sum(axis=1) / 2)
+    model = MIQPModel("market_split")
+    x = model.add_variables("x", columns, binary=True)
+    plus = model.add_variables("slack_plus", rows, 0.0)
+    minus = model.add_variables("slack_minus", rows, 0.0)
+    for i in range(rows):
+        model.add_rows(f"split_{i}", [(a[i, j], x[j]) for j in range(columns)] + [(1.0, plus[i]), (-1.0, minus[i])],
+                       lower=b[i], upper=b[i])
+    model.add_linear(plus, 1.0)
+    model.add_linear(minus, 1.0)
+    model.add_constant(constant)
+    return GapProbe(model, constant + closest_split(a, b), constant)
+
+
+def closest_split(a: np.ndarray, b: np.ndarray) -> float:
+    """``min over x in {0,1}^n of |a x - b|_1`` for integer ``a`` (m >= 2, n), ``b`` (m,): exact, by meet in the middle.
+
+    The sums of the first half's subsets (``u``) are paired with ``b`` minus
+    the second half's (``v``); a pair's distance is at least
+    ``|u_0 - v_0| + |u_1 - v_1|``, so the pairs whose first two coordinates
+    differ by ``(d_0, d_1)`` with ``|d_0| + |d_1| <= k`` hold every choice of
+    distance ``<= k``: ``k = 0, 1, ...`` until one is found.
+    """
+    a, b = np.asarray(a, np.int64), np.asarray(b, np.int64)
+    n, half = a.shape[1], a.shape[1] // 2
+
+    def subset_sums(cols: np.ndarray) -> np.ndarray:
+        bits = (np.arange(2 ** cols.size)[:, None] >> np.arange(cols.size)) & 1
+        return bits @ a[:, cols].T
+
+    u = subset_sums(np.arange(half))
+    v = b - subset_sums(np.arange(half, n))
+    shift, width = int(np.abs(a).sum() + np.abs(b).max() + 1), 1 << 32
+
+    def key(w: np.ndarray, d0: int = 0, d1: int = 0) -> np.ndarray:
+        return (w[:, 0] + d0 + shift) * width + (w[:, 1] + d1 + shift)
+
+    v = v[np.argsort(key(v), kind="stable")]
+    v_keys = key(v)
+    for k in itertools.count():
+        best = np.inf
+        for d0 in range(-k, k + 1):
+            for d1 in range(-(k - abs(d0)), k - abs(d0) + 1):
+                target = key(u, d0, d1)
+                lo, hi = np.searchsorted(v_keys, target, "left"), np.searchsorted(v_keys, target, "right")
+                count = hi - lo
+                if not count.any():
+                    continue
+                rows = np.repeat(np.arange(u.shape[0]), count)
+                cols = np.repeat(lo, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+                best = min(best, float(np.abs(u[rows] - v[cols]).sum(axis=1).min()))
+        if best <= k:
+            return best
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def check_honours_mip_gap(subject: Subject, gap: float = MIP_GAP) -> str:
-    """With ``mip_gap`` set, returns a verified solution within that gap of the optimum."""
-    ref = reference_problem("fig2_small")
-    solve = _solve(subject, ref.scene, SolveOptions(time_limit=REFERENCE_TIME_LIMIT, mip_gap=gap))
-    status = solve.outcome.status
-    assert status.has_solution and solve.trajectory is not None, f"with mip_gap = {gap} it returned {solve.describe()}"
-    rejected = _rejection(solve)
-    assert rejected is None, rejected
-    J, worst = float(solve.result.objective), ref.objective / (1 - gap) * (1 + tolerance(subject))  # type: ignore[operator, arg-type]
-    assert J <= worst, f"with mip_gap = {gap}: J = {J:.8g} is more than the gap above the optimum {ref.objective:.8g}"
-    if status is Status.FEASIBLE:
-        reported = solve.outcome.gap
-        assert reported is not None and reported <= gap + 1e-9, (
-            f"stopped as feasible with mip_gap = {gap} but reported gap {reported!r}; report the gap it stopped at"
-        )
-    return f"{status.value}, J = {J:.8g} (J* = {ref.objective:.8g}), gap {solve.outcome.gap}"
+    """Only if ``mip_gap`` (default): stops at the gap where it comes at once and the proof never, reports it honestly."""
+    probe = gap_probe()
+    model, optimum, limit = probe.model, probe.optimum, GAP_TIME_LIMIT
+    start = time.perf_counter()
+    outcome = subject.make().solve(model, SolveOptions(time_limit=limit, mip_gap=gap))
+    seconds = time.perf_counter() - start
+    what = (f"with mip_gap = {gap} on a market split problem (modcore.testing.checks_backend.gap_probe: "
+            f"LP bound {probe.constant:g}, J* = {optimum:g})")
+    assert outcome.status.has_solution and outcome.x is not None, f"{what} it returned {outcome.status.value}: {outcome.message}"
+    x = np.asarray(outcome.x, float)
+    violation = model.max_violation(x)
+    assert violation <= 1e-6, f"{what} its point violates the model by {violation:.3g}"
+    J = model.objective_value(x)
+    problems = _report_problems(outcome, J, tolerance(subject))
+    if seconds > limit / 2:
+        problems.append(f"it returned after {seconds:.2f} s of its {limit:g} s limit; a solver finds an incumbent "
+                        f"within {gap} of the LP bound at the root here, so the gap was ignored (pass mip_gap to the "
+                        "solver as its relative gap, on the objective with its constant)")
+    if outcome.status is Status.FEASIBLE and (outcome.gap is None or outcome.gap > gap + 1e-9):
+        problems.append(f"stopped as feasible with gap {outcome.gap!r}; report the gap it stopped at (<= {gap})")
+    if outcome.best_bound is not None and outcome.best_bound > optimum * (1 + 1e-6):
+        problems.append(f"best_bound {outcome.best_bound:.10g} is above the optimum {optimum:g}")
+    if outcome.status is Status.OPTIMAL and relative_error(J, optimum) > tolerance(subject):
+        problems.append(f"reported optimal with J = {J:.10g}, but J* = {optimum:g}")
+    if J > optimum / (1 - gap) * (1 + 1e-6):
+        problems.append(f"J = {J:.10g} is more than the gap above the optimum {optimum:g}")
+    assert not problems, f"{what}: " + "; ".join(problems)
+    return (f"{outcome.status.value} after {seconds:.2f} s (limit {limit:g} s), J = {J:.8g}, bound "
+            f"{outcome.best_bound}, gap {outcome.gap}; J* = {optimum:g}")

@@ -128,8 +128,11 @@ class CpsatBackend(Backend):
     name = "cpsat"
     description = "OR-Tools CP-SAT on an integer grid (inner approximation), then the QP polish by qpsolvers"
     capabilities = Capabilities(
-        binary=True, quadratic_objective=True, warm_start=True, exact=False, indicator=True, tolerance=DEFAULT_TOLERANCE
+        binary=True, quadratic_objective=True, warm_start=True, exact=False, indicator=True, tolerance=DEFAULT_TOLERANCE,
+        mip_gap=False,
     )
+    """``mip_gap`` is passed to CP-SAT as its relative gap on the grid, but the model's gap is taken against the
+    continuous relaxation (CP-SAT's bound bounds the grid problem only), so it cannot promise to stop at it."""
     requires_modules = ("ortools", "qpsolvers")
     option_defaults = {
         "grid": DEFAULT_GRID,
@@ -184,6 +187,10 @@ class CpsatBackend(Backend):
 
     # ---- solve -----------------------------------------------------------------------------------
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        """The grid solve, polished; never worse than a complete feasible warm start (see :func:`_keep_start`)."""
+        return _keep_start(model, options.warm_start, self._solve(model, options))
+
+    def _solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         start = time.perf_counter()
         deadline = None if options.time_limit is None else start + options.time_limit
         qp_backend = self._polish_backend() if self.options["polish"] else None
@@ -579,6 +586,38 @@ class GridSolve:
     inexact_rows: int
     enforced_rows: int
     from_warm_start: bool
+
+
+START_FEASIBILITY = 1e-6
+"""Largest violation of the model at which a complete warm start counts as a solution to keep."""
+
+
+def _keep_start(model: MIQPModel, warm_start: np.ndarray | None, outcome: BackendResult) -> BackendResult:
+    """``outcome``, or the warm start when it is complete, feasible and better than what CP-SAT returned.
+
+    A start off the grid is rounded onto it for the hint, which may cut it
+    off (its separation rows are often tight), so CP-SAT alone can return
+    worse than the start or nothing; the start itself is a solution of the
+    model and is kept then.
+    """
+    if warm_start is None:
+        return outcome
+    x0 = np.asarray(warm_start, float)
+    if x0.shape != (model.n_variables,) or not np.all(np.isfinite(x0)):
+        return outcome
+    x0 = x0.copy()
+    x0[model.binary] = np.round(x0[model.binary])
+    if model.max_violation(x0) > START_FEASIBILITY:
+        return outcome
+    j0 = model.objective_value(x0)
+    if outcome.x is not None and outcome.objective is not None and outcome.objective <= j0 + 1e-9 * max(1.0, abs(j0)):
+        return outcome
+    bound = outcome.best_bound if outcome.best_bound is not None and outcome.best_bound <= j0 else None
+    return dataclasses.replace(
+        outcome, status=Status.FEASIBLE, x=x0, objective=j0, best_bound=bound, gap=relative_gap(j0, bound),
+        message=f"{outcome.message}; the warm start (J = {j0:.8g}) is returned: CP-SAT found nothing better",
+        details={**outcome.details, "from_warm_start": True},
+    )
 
 
 def _grid_point(gmap: GridMap, values: Any, n: int) -> np.ndarray:

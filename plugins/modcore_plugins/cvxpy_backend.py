@@ -36,7 +36,7 @@ from typing import Any, Callable
 import numpy as np
 
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
-from modcore.errors import ConfigError
+from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
 
@@ -233,6 +233,11 @@ class CvxpyBackend(Backend):
                 f"backend 'cvxpy': solver {solver!r} is not installed; installed solvers that take MIQP: "
                 f"{', '.join(installed_miqp_solvers()) or 'none'}"
             )
+        if getattr(model, "has_indicators", False):
+            raise CapabilityError(
+                "backend 'cvxpy' cannot take indicator constraints (cvxpy has none; written as plain rows they would "
+                "always hold); choose a backend that declares indicator, or an encoding without them"
+            )
         problem, x = self._problem(cp, model)
         kwargs = self._solve_kwargs(options)
         try:
@@ -287,7 +292,14 @@ class CvxpyBackend(Backend):
             constraints.append(a[only_upper] @ x <= upper[only_upper])
         if only_lower.any():
             constraints.append(a[only_lower] @ x >= lower[only_lower])
-        objective = model.q @ x + model.constant
+        objective = model.q @ x
+        if model.constant:
+            # cvxpy hands the solver its objective without constants, so the solver's relative gap (mip_gap)
+            # would be measured on J - c: far too early for the MOD models (c is the goal term's |g|^2, J - c < 0)
+            # or never.  A variable fixed at 1 carries c into the solver's objective.
+            one = cp.Variable(name="model_constant_one")
+            constraints.append(one == 1.0)
+            objective = objective + model.constant * one
         mode = self.options["objective"]
         if model.has_quadratic_objective:
             if mode in ("separable", "blocks", "sum_squares") or (mode == "auto" and model.is_separable):

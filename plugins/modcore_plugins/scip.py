@@ -79,7 +79,7 @@ class ScipBackend(Backend):
         self._add_cuts(scip, model, variables, epigraphs)
         lazy = self._install_lazy_rows(scip, model, variables)
         if options.warm_start is not None:
-            self._add_warm_start(scip, model, variables, options.warm_start)
+            self._add_warm_start(scip, model, variables, options.warm_start, epigraphs)
         if options.time_limit is not None:
             remaining = max(0.01, options.time_limit - (time.perf_counter() - start))
             scip.setParam("limits/time", remaining)
@@ -207,15 +207,50 @@ class ScipBackend(Backend):
                     expr = expr + float(c) * term
                 scip.addCons(expr >= float(rows.lower[r]), name=f"{rows.name}_{r}")
 
-    def _add_warm_start(self, scip: Any, model: MIQPModel, variables: list[Any], x0: np.ndarray) -> None:
+    def _add_warm_start(self, scip: Any, model: MIQPModel, variables: list[Any], x0: np.ndarray,
+                        epigraphs: dict[int, Any] | None = None) -> None:
+        """The start as a MIP start: a complete one as a solution SCIP checks and keeps, else a partial one.
+
+        A partial solution (NaN where the start leaves a value to SCIP) goes
+        through SCIP's ``completesol`` heuristic, which re-solves the
+        continuous part too: from a complete start it returned a slightly
+        worse point than the start itself.  So a complete start is given as
+        a full solution, epigraph variables included, when it satisfies the
+        model to :data:`START_FEASIBILITY`; otherwise it goes the partial way
+        (``completesol`` repairs what it can).
+        """
         x0 = np.asarray(x0, float)
         if x0.shape != (model.n_variables,):
             raise ConfigError(f"backend 'scip': warm start has {x0.size} values, the model {model.n_variables}")
+        values = np.where(model.binary, np.round(x0), x0)
+        if np.all(np.isfinite(values)) and model.max_violation(values) <= START_FEASIBILITY \
+                and self._try_complete_start(scip, model, variables, values, epigraphs or {}):
+            return
         sol = scip.createPartialSol()
-        for j in np.flatnonzero(np.isfinite(x0)):
-            value = float(np.round(x0[j])) if model.binary[j] else float(x0[j])
-            scip.setSolVal(sol, variables[j], value)
+        for j in np.flatnonzero(np.isfinite(values)):
+            scip.setSolVal(sol, variables[j], float(values[j]))
         scip.addSol(sol)
+
+    @staticmethod
+    def _try_complete_start(scip: Any, model: MIQPModel, variables: list[Any], x: np.ndarray,
+                            epigraphs: dict[int, Any]) -> bool:
+        """Give SCIP the complete start ``x`` (with its epigraph values) as a checked solution; True if it took it."""
+        weight = 0.5 * model.P.diagonal()
+        rest = 0.5 * float(x @ (model.P @ x))
+        sol = scip.createSol()
+        for j, var in enumerate(variables):
+            scip.setSolVal(sol, var, float(x[j]))
+        for j, t in epigraphs.items():
+            square = float(weight[j] * x[j] * x[j])
+            scip.setSolVal(sol, t, square)
+            rest -= square
+        quad = [v for v in scip.getVars() if v.name == "quad"]
+        if quad:
+            scip.setSolVal(sol, quad[0], max(0.0, rest))
+        try:
+            return bool(scip.addSol(sol, free=True))  # before solving, SCIP checks it when the problem is transformed
+        except Exception:  # noqa: BLE001 -- refused: the partial start serves
+            return False
 
     def _lazy_row_mask(self, model: MIQPModel) -> np.ndarray:
         """Rows left to the lazy-row constraint handler (none with option ``lazy_rows`` off)."""
@@ -235,15 +270,34 @@ class ScipBackend(Backend):
         return install(scip, model, variables, rows)
 
     # ---- reading back ----------------------------------------------------------------
+    @staticmethod
+    def _best_solution(scip: Any, model: MIQPModel, variables: list[Any]) -> tuple[np.ndarray, float]:
+        """The best of SCIP's best solutions by the model's own objective, and that objective.
+
+        SCIP's objective of a solution sums the epigraph variables, each of
+        which may sit below its square by the feasibility tolerance; over
+        hundreds of squares its value was 2e-4 below the model's at the same
+        point, and a start kept as the incumbent lost to a point that only
+        looked better.  So the objective is recomputed from ``x``
+        (``0.5 x'Px + q'x + c``) and the best of the first
+        :data:`SOLUTIONS_COMPARED` solutions by that value is returned.
+        """
+        best: tuple[np.ndarray, float] | None = None
+        for sol in scip.getSols()[:SOLUTIONS_COMPARED]:
+            x = np.array([scip.getSolVal(sol, v) for v in variables])
+            x[model.binary] = np.round(x[model.binary])
+            objective = model.objective_value(x)
+            if best is None or objective < best[1]:
+                best = (x, objective)
+        assert best is not None
+        return best
+
     def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
         raw = scip.getStatus()
         n_solutions = scip.getNSols()
         x = objective = None
         if n_solutions > 0:
-            sol = scip.getBestSol()
-            x = np.array([scip.getSolVal(sol, v) for v in variables])
-            x[model.binary] = np.round(x[model.binary])
-            objective = float(scip.getSolObjVal(sol))
+            x, objective = self._best_solution(scip, model, variables)
         bound = float(scip.getDualbound())
         if raw in _STATUS:
             status = _STATUS[raw]
@@ -264,6 +318,13 @@ class ScipBackend(Backend):
             nodes=int(scip.getNNodes()),
             details={"scip_status": raw, "solutions": n_solutions, "solving_seconds": scip.getSolvingTime()},
         )
+
+
+START_FEASIBILITY = 1e-6
+"""Largest violation of the model at which a complete warm start is given to SCIP as a solution."""
+
+SOLUTIONS_COMPARED = 10
+"""SCIP's best solutions (by its own objective) among which the best by the model's objective is returned."""
 
 
 def _gap(status: Status, objective: float | None, bound: float) -> float | None:
