@@ -13,7 +13,9 @@ from broken_plugins.backends import DropsIntegralityBackend, IgnoresTimeLimitBac
 from broken_plugins import dynamics
 from broken_plugins.dynamics import StepMismatchDynamics
 from broken_plugins.encodings import (
+    BigMWithoutSeparationEncoding,
     CappedBigMEncoding,
+    ContinuousSidesEncoding,
     EveryOtherStepEncoding,
     ForgetsSideEncoding,
     MiscountsRowsEncoding,
@@ -131,6 +133,25 @@ def test_state_kept_between_encodes_is_caught_without_a_solve() -> None:
     result, message = out["check_no_state_between_encodes"]
     assert result == "fail" and "fig2_small" in message and "instead of" in message and "keep nothing on self" in message
     assert out["check_exact_on_reference[last_step]"][0] == "pass"  # each solve makes a fresh instance
+
+
+def test_an_m_too_small_only_at_the_box_corners_is_caught_by_the_point_check_alone() -> None:
+    """No optimum goes where this M is too small; the extreme trajectories do."""
+    out = _outcomes(BigMWithoutSeparationEncoding, "check_keeps_separated_points",
+                    "check_exact_on_reference[large_m]", "check_refuses_overlapping_points")
+    result, message = out["check_keeps_separated_points"]
+    assert result == "fail" and "large_m, robot at u_max towards (+1" in message and "ended infeasible" in message
+    assert "cuts off feasible points" in message
+    assert out["check_exact_on_reference[large_m]"][0] == "pass"
+    assert out["check_refuses_overlapping_points"][0] == "pass"
+
+
+def test_side_variables_left_continuous_admit_overlapping_points() -> None:
+    out = _outcomes(ContinuousSidesEncoding, "check_refuses_overlapping_points", "check_keeps_separated_points")
+    result, message = out["check_refuses_overlapping_points"]
+    assert result == "fail" and "40 of 40 overlapping trajectories are admitted" in message
+    assert "overlaps obstacle" in message and "binaries not binary" in message
+    assert out["check_keeps_separated_points"][0] == "pass"
 
 
 def test_model_checks_name_what_they_found() -> None:

@@ -11,8 +11,13 @@ bug-exposing reference (obstacles of mixed sizes listed out of order, rows
 that need a large M, the last or a middle step deciding).  An encoding that
 cuts off a side, or any feasible point the optimum needs, reaches a higher
 optimum there; one that lets a robot overlap an obstacle a lower one (and
-``modcore.verify`` says where).  The model checks build without solving:
-counts, finiteness, and that ``encode()`` keeps no state between calls.
+``modcore.verify`` says where).  The point checks fix extreme trajectories
+(the corners of the reachable boxes) in the encoding's model and ask SCIP
+whether its own variables can complete them: every separated one must be
+kept (exact encodings), every overlapping one refused -- this sees an M too
+small or a side dropped where no optimum goes.  The model checks build
+without solving: counts, finiteness, and that ``encode()`` keeps no state
+between calls.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ import numpy as np
 from modcore.backend import SolveOptions, Status
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.formulation import BuiltModel, build_model
+from modcore.verify import verify
+from modcore.warm_start import fix_known_variables, warm_start_vector
 from modcore.model import MIQPModel
 from modcore.scene import Scene
 from modcore.testing.harness import (
@@ -35,6 +42,7 @@ from modcore.testing.harness import (
     relative_error,
     solve_scene,
 )
+from modcore.result import Result
 from modcore.testing.references import (
     ENCODING_PROBLEMS,
     ONE_OBSTACLE_PROBLEMS,
@@ -58,6 +66,11 @@ COUNT_SCENE = "fig2_small"
 """The scene whose model the counting and well-formedness checks build."""
 REUSE_SCENES = ("fig2_small", "corridor_small")
 """Encoded in turn by one instance for ``check_no_state_between_encodes``."""
+POINT_SCENES = ("large_m", "fig2_small", "mixed_sizes", "corridor_small", "one_obstacle", "fixed_obstacle",
+                "last_step", "middle_step")
+"""Single-integrator references whose extreme trajectories the point checks fix (see :func:`extreme_trajectories`)."""
+POINT_MARGIN = 1e-6
+"""Trajectories whose worst clearance is within this of 0 (m) are neither separated nor overlapping: skipped."""
 
 
 def is_exact(subject: Subject) -> bool:
@@ -79,9 +92,11 @@ def encoding_checks(subject: Subject) -> list[Check]:
     if is_exact(subject):
         checks.append(make_check(check_loses_no_feasible_point, "encoding"))
         checks += [make_check(check_exact_on_reference, "encoding", name, problem=name) for name in EXACT_REFERENCES]
+        checks.append(make_check(check_keeps_separated_points, "encoding"))
     else:
         checks.append(make_check(check_never_below_optimum, "encoding"))
     return checks + [
+        make_check(check_refuses_overlapping_points, "encoding"),
         make_check(check_reports_counts, "encoding"),
         make_check(check_model_well_formed, "encoding"),
         make_check(check_no_state_between_encodes, "encoding"),
@@ -409,3 +424,131 @@ def check_no_state_between_encodes(subject: Subject) -> str:
         "in each call, keep nothing on self"
     )
     return f"{first.name} then {second.name}: the same {fresh.model.n_rows} rows as a fresh instance"
+
+
+# ---- the encoding's feasible set at fixed points --------------------------------
+def _clipped_walk(start: np.ndarray, rate: np.ndarray, tau: float, low: np.ndarray, high: np.ndarray,
+                  steps: int) -> np.ndarray:
+    """``steps`` positions from ``start`` moving ``tau * rate`` per step, stopping at the box ``[low, high]``."""
+    path = np.empty((steps, start.size))
+    path[0] = start
+    for k in range(1, steps):
+        path[k] = np.clip(path[k - 1] + tau * rate, low, high)
+    return path
+
+
+def extreme_trajectories(scene: Scene) -> list[tuple[str, Result]]:
+    """Dynamically feasible single-integrator trajectories that go as far as the bounds allow.
+
+    The robot drives at ``u_max`` in each of the 8 directions (or stands
+    still) until its box stops it; the obstacles stand still, or move at
+    their velocity bounds against or along the robot's direction until their
+    boxes stop them.  These reach the corners of the per-step reachable boxes
+    that the encodings' M and pruning are derived from, so an M too small
+    or a side dropped shows here even when no optimum goes there.
+    """
+    T, tau, spec = scene.horizon, scene.tau, scene.robot
+    robot_model = reference_plugin("dynamics", spec.model)
+    obstacle_model = reference_plugin("dynamics", "obstacle")
+    low, high = (np.asarray(b, float) for b in robot_model.state_bounds(spec))
+    low, high = np.atleast_2d(low)[0], np.atleast_2d(high)[0]
+    start = robot_model.initial_state(spec)
+    out = []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            rate = np.zeros(start.size)
+            rate[:2] = spec.u_max * np.array([dx, dy], float)
+            robot = _clipped_walk(start, rate, tau, low, high, T)
+            controls = np.diff(robot, axis=0) / tau
+            for mode in ("still", "against", "along") if (dx, dy) != (0, 0) else ("still",):
+                obstacles = {}
+                for o in scene.obstacles:
+                    o_low, o_high = (np.atleast_2d(np.asarray(b, float))[0] for b in obstacle_model.state_bounds(o))
+                    s_low, s_high = (np.atleast_2d(np.asarray(b, float))[0] for b in obstacle_model.control_bounds(o))
+                    against = {"still": 0.0, "against": -1.0, "along": 1.0}[mode] * np.array([dx, dy, 0.0])
+                    velocity = np.where(against > 0, s_high, np.where(against < 0, s_low, np.clip(0.0, s_low, s_high)))
+                    velocity = np.where(np.isfinite(velocity), velocity, np.clip(0.0, s_low, s_high))
+                    obstacles[o.name] = _clipped_walk(obstacle_model.initial_state(o), velocity, tau, o_low, o_high, T)
+                label = f"robot at u_max towards ({dx:+d}, {dy:+d}), obstacles {mode}"
+                out.append((label, Result(scene.name, Status.FEASIBLE, "", "", {}, scene.tau, 0.0, robot=robot,
+                                          controls=controls, obstacles=obstacles, robot_model=spec.model)))
+    return out
+
+
+@dataclass(frozen=True)
+class _Point:
+    scene: Scene
+    label: str
+    result: Result
+    clearance: float  # worst max(|dx|, |dy|) - R over obstacles and steps
+    where: str  # the pair of the worst clearance
+
+
+def _points(scene_names: tuple[str, ...] = POINT_SCENES) -> list[_Point]:
+    """Every extreme trajectory of the point scenes, with its worst clearance (verified apart from separation)."""
+    points = []
+    for name in scene_names:
+        scene = reference_problem(name).scene
+        dynamics = reference_plugin("dynamics", scene.robot.model)
+        for label, result in extreme_trajectories(scene):
+            report = verify(scene, result, dynamics)
+            other = [f for f in report.failures if "overlaps" not in f]
+            assert not other, f"{name}, {label}: the suite's own trajectory is not feasible: {other}"
+            worst = report.worst_separation
+            clearance = float(worst["clearance"])
+            if abs(clearance) > POINT_MARGIN:
+                where = f"obstacle {worst['obstacle']!r} at step {worst['step']}"
+                points.append(_Point(scene, label, result, clearance, where))
+    return points
+
+
+def _admits(subject: Subject, point: _Point) -> tuple[bool, str]:
+    """Whether the encoding's model, with every variable but its own fixed at ``point``, has a solution."""
+    def compute() -> tuple[bool, str]:
+        built = _built(point.scene, subject.make())
+        fixed = fix_known_variables(built.model, warm_start_vector(built, point.result), suffix="point")
+        outcome = reference_plugin("backend", REFERENCE_BACKEND).solve(fixed, SolveOptions(time_limit=TIME_LIMIT))
+        return outcome.status.has_solution, outcome.status.value
+
+    return cached((subject.key(), "encoding point", point.scene.name, point.label), compute)
+
+
+def check_keeps_separated_points(subject: Subject) -> str:
+    """Exact encodings: every separated extreme trajectory of the point scenes can be completed in its variables.
+
+    The trajectory fixes every variable of the model but the encoding's own;
+    an exact encoding keeps every separated point, so its rows must then
+    have a solution in its variables (this is also what completing a warm
+    start asks).  The trajectories reach the corners of the reachable boxes
+    (:func:`extreme_trajectories`), where a big-M row needs its largest M.
+    """
+    points = [p for p in _points() if p.clearance > 0]
+    assert points, "no separated trajectory to check"
+    lost = []
+    for point in points:
+        admitted, status = _admits(subject, point)
+        if not admitted:
+            lost.append(f"{point.scene.name}, {point.label} (separated: clearance {point.clearance:.3g} m or more), "
+                        f"ended {status}")
+    assert not lost, (f"{len(lost)} of {len(points)} separated trajectories are cut off: " + "; ".join(lost)
+                      + " -- with the trajectory fixed the encoding's rows have no solution, so the encoding "
+                      "cuts off feasible points (an M too small at the box's corners, a side dropped or pruned "
+                      "wrongly, another obstacle's size, or a cut that is not valid)")
+    return f"{len(points)} separated trajectories of {', '.join(POINT_SCENES)} kept"
+
+
+def check_refuses_overlapping_points(subject: Subject) -> str:
+    """Every overlapping extreme trajectory of the point scenes is refused: no values of its variables admit it."""
+    points = [p for p in _points() if p.clearance < 0]
+    assert points, "no overlapping trajectory to check"
+    admitted = []
+    for point in points:
+        ok, status = _admits(subject, point)
+        if ok:
+            admitted.append(f"{point.scene.name}, {point.label} (overlaps {point.where} by {-point.clearance:.3g} m), "
+                            f"ended {status}")
+    assert not admitted, (f"{len(admitted)} of {len(points)} overlapping trajectories are admitted: "
+                          + "; ".join(admitted) + " -- with the trajectory fixed the encoding's rows still have a "
+                          "solution, so the encoding lets the robot overlap an obstacle (binaries not binary, "
+                          "every side relaxable, a side's condition wrong, R too small)")
+    return f"{len(points)} overlapping trajectories of {', '.join(POINT_SCENES)} refused"

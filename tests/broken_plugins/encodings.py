@@ -221,6 +221,52 @@ class CappedBigMEncoding(PaperBigM):
         return min(derived_big_m(model, context), 15.0)
 
 
+class BigMWithoutSeparationEncoding(PaperBigM):
+    """Derives M as the largest reach ``max(robot_hi - obstacle_lo, obstacle_hi - robot_lo)``, forgetting ``+ R``.
+
+    A relaxed row ``s + M >= R`` needs ``M >= R - s_min``: this M is ``R``
+    short at the far corners of the reachable boxes.  No reference's
+    optimum goes there, so every optimum is right; but the trajectory on
+    ``large_m`` that drives at ``u_max`` to the box's far end (``x = 20``,
+    F at -3: the left row needs 23.5, this M is 23) is cut off:
+    ``check_keeps_separated_points`` fails.
+    """
+
+    name = "broken_m_without_separation"
+    description = "broken on purpose: M without R"
+    must_fail = "check_keeps_separated_points"
+
+    def big_m(self, model: MIQPModel, context: CollisionContext) -> float:
+        return derived_big_m(model, context) - float(np.max(context.separation))
+
+
+class ContinuousSidesEncoding(PaperBigM):
+    """Adds the side variables without ``binary=True``: continuous in [0, 1], so the rows only relax.
+
+    A robot in the middle of an obstacle satisfies every row with each side
+    variable at 3/4, so ``check_refuses_overlapping_points`` fails (and its
+    report claims binaries it did not add).
+    """
+
+    name = "broken_continuous_sides"
+    description = "broken on purpose: side variables are not binary"
+    must_fail = "check_refuses_overlapping_points"
+
+    def encode_pairs(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        n, steps = context.n_obstacles, self.steps(context)
+        big_m = self.big_m(model, context)
+        xi = model.add_variables(f"{self.name}_side", (n, len(steps), 4), 0.0, 1.0)
+        robot = np.broadcast_to(context.robot_position[steps][None], (n, len(steps), 2))
+        obstacle = context.obstacle_position[:, steps]
+        separation = np.broadcast_to(self.separation(context)[:, None], (n, len(steps)))
+        before = model.n_rows
+        for j in range(4):
+            model.add_rows(f"{self.name}_separation", [*self.side_terms(j, robot, obstacle), (big_m, xi[:, :, j])],
+                           lower=separation)
+        model.add_rows(f"{self.name}_one_side", [(1.0, xi[:, :, j]) for j in range(4)], upper=3.0)
+        return EncodingReport(int(xi.size), model.n_rows - before, {"M": big_m})
+
+
 class TightMFromStartEncoding(TightBigMEncoding):
     """bigm-tight's per-row M, computed with every obstacle at its start ("obstacles barely move").
 
