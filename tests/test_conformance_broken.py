@@ -67,7 +67,7 @@ def test_backend_that_drops_integrality_fails_verification() -> None:
 def test_backend_that_ignores_the_time_limit_fails_the_time_limit_check() -> None:
     out = _outcomes(IgnoresTimeLimitBackend, "check_respects_time_limit", "check_reports_infeasible")
     result, message = out["check_respects_time_limit"]
-    assert result == "fail" and "returned after" in message and "allowed 3.1 s" in message
+    assert result == "fail" and "returned after" in message and "allowed 4.2 s" in message
     assert out["check_reports_infeasible"][0] == "pass"
 
 
