@@ -18,13 +18,7 @@ from modcore.testing import Subject, checks_for, parametrize_with_checks
 REQUIRED = ("scip", "bigm", "uniform", "single_integrator", "double_integrator", "obstacle")
 """Plugins that must be present (the issue's list); the test fails if one is not registered."""
 
-EXPECTED_FAILED_CHECKS: dict[str, dict[str, str]] = {
-    "cpsat": {
-        "check_reaches_optimum[fig2_small]": "CP-SAT's incumbent after the suite's 20 s depends on the load: "
-                                             "J = 39.3 vs J* = 1.3224 in one run on 2 cores, within 2 % in another",
-        "check_reaches_optimum[corridor_small]": "as fig2_small: J = 3.600 vs J* = 3.2293 (11 %) in one run after 20 s",
-    },
-}
+EXPECTED_FAILED_CHECKS: dict[str, dict[str, str]] = {}
 """``{plugin name: {check name: reason}}`` for known failures and skips; every entry needs a reason.
 
 Each entry is a bug or limit the suite found, to be fixed by the plugin's owner and then removed."""

@@ -238,9 +238,11 @@ def _check_optimum(subject: Subject, ref: ReferenceProblem, solve: Solve, label:
     """Assert that ``solve`` reached ``ref``'s optimum (status, verification, J, moved obstacles); a note."""
     caps, tol = capabilities(subject), tolerance(subject)
     status = solve.outcome.status
+    why_none = (f"the model has a solution (J* = {ref.objective:.10g}), so a row or bound was read wrong (a sense, "
+                "a sign, a feature treated as something else)" if status is Status.INFEASIBLE
+                else f"a backend must solve this small problem within {REFERENCE_TIME_LIMIT:g} s")
     assert status.has_solution and solve.trajectory is not None, (
-        f"{label}: expected the optimum J* = {ref.objective:.10g}, got {solve.describe()}; "
-        f"a backend must solve this small problem within {REFERENCE_TIME_LIMIT:g} s{hint}"
+        f"{label}: expected the optimum J* = {ref.objective:.10g}, got {solve.describe()}; {why_none}{hint}"
     )
     rejected = _rejection(solve)
     assert rejected is None, f"{label}: {rejected}{hint}"
@@ -532,8 +534,11 @@ def check_reports_honest_bound(subject: Subject) -> str:
     problems += _report_problems(dataclasses.replace(outcome, status=Status.FEASIBLE), actual, tolerance(subject))
     bound, gap = outcome.best_bound, outcome.gap
     if bound is not None and bound > lowest + 1e-6 * max(1.0, abs(lowest)):
-        problems.append(f"best_bound {bound:.10g} is above J = {lowest:.10g} of a verified solution ({source}): "
-                        "it bounds nothing (report the solver's dual bound, not the incumbent)")
+        copied = outcome.objective is not None and abs(bound - outcome.objective) <= 1e-9 * max(1.0, abs(bound))
+        problems.append(f"best_bound {bound:.10g} is above J = {lowest:.10g} of a verified solution ({source}), so "
+                        "it bounds nothing: " + ("it is the incumbent's objective; report the solver's dual bound"
+                                                 if copied else "report the solver's dual bound of this model "
+                                                 "(check its sign and the model's constant)"))
     proven = gap is not None and gap <= 1e-9 or (bound is not None and outcome.objective is not None
                                                    and bound >= outcome.objective - 1e-9 * max(1.0, abs(outcome.objective)))
     if proven and outcome.status is not Status.OPTIMAL and outcome.objective is not None:
@@ -695,10 +700,14 @@ def check_accepts_warm_start(subject: Subject) -> str:
     )
     rejected = _rejection(solve)
     assert rejected is None, f"warm-started: {rejected}"
+    far = solve.result.objective > 2 * start_j
     assert solve.result.objective <= start_j * (1 + 1e-6) + 1e-9, (
         f"warm-started at a complete feasible point (J = {start_j:.6g}) it returned J = {solve.result.objective:.6g}, "
-        f"worse than its start: the start was dropped or misread (a cold {WARM_START_LIMIT:g} s solve is far worse); "
-        "hand it to the solver as a MIP start, value j to variable j"
+        "worse than its start: " + (
+            f"the start was dropped or misread (a cold {WARM_START_LIMIT:g} s solve is that far off); hand it to the "
+            "solver as a MIP start, value j to variable j" if far else
+            "the start was kept only approximately (re-solved, or lost to a point that looked better by the "
+            "solver's own objective); keep the start itself and compare by the model's objective")
     )
     scene = time_limit_scene()
     still = stand_still_objective(scene)
