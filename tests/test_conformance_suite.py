@@ -237,3 +237,17 @@ def test_plugins_doc_names_every_hook_check_and_reference_problem() -> None:
     assert all(f"`{b}" in text for b in bases), sorted(b for b in bases if b not in text)
     assert all(f"`{n}`" in text or f"`{n.replace('_mirrored', '')}` (and `_mirrored`)" in text
                for n in {*REFERENCE_PROBLEMS, *ONE_OBSTACLE_PROBLEMS})
+
+
+def test_a_crash_is_reported_at_the_plugins_line_not_inside_numpy() -> None:
+    import numpy as np
+
+    from modcore.testing.suite import _raising_frame
+
+    def plugin_code() -> None:
+        np.reshape(np.arange(3), (2, 2))
+
+    with pytest.raises(ValueError) as info:
+        plugin_code()
+    frame = _raising_frame(info.value)
+    assert frame.filename == __file__ and frame.name == "plugin_code"

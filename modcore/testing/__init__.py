@@ -34,6 +34,7 @@ _EXPORTS = {
     "CheckSkipped": "harness",
     "Subject": "harness",
     "as_subject": "harness",
+    "ENCODING_PROBLEMS": "references",
     "ONE_OBSTACLE_PROBLEMS": "references",
     "REFERENCE_PROBLEMS": "references",
     "ReferenceProblem": "references",

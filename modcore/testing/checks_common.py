@@ -94,7 +94,7 @@ def check_capabilities_declared(subject: Subject) -> str:
 
 
 def check_requires_known_features(subject: Subject) -> str:
-    """Names in ``requires`` only backend features that exist, including ``binary`` if it adds binaries."""
+    """Names in ``requires`` only backend features that exist (``Capabilities.features()`` of a backend with all)."""
     requires = getattr(subject.cls, "requires", None)
     assert isinstance(requires, frozenset), f"`requires` must be a frozenset of feature names, got {requires!r}"
     unknown = sorted(requires - known_features())

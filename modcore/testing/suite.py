@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import os
 import sys
+import sysconfig
 import textwrap
 import time
 import traceback
@@ -205,6 +206,21 @@ class SuiteReport:
         return "\n".join(f"{o.name}: {o.message}" for o in self.outcomes if not o.ok)
 
 
+def _raising_frame(exc: BaseException) -> traceback.FrameSummary:
+    """The innermost frame of ``exc`` outside numpy, scipy and the standard library.
+
+    A plugin that passes numpy a bad array raises inside ``fromnumeric.py``;
+    the line to fix is the plugin's own call.
+    """
+    frames = traceback.extract_tb(exc.__traceback__)
+    libraries = [sysconfig.get_paths()["stdlib"]] + [
+        os.path.dirname(module.__file__) for name in ("numpy", "scipy")
+        if (module := sys.modules.get(name)) is not None and getattr(module, "__file__", None)
+    ]
+    own = [f for f in frames if not any(f.filename.startswith(root + os.sep) for root in libraries)]
+    return (own or frames)[-1]
+
+
 def run_check(check: Check, subject: Subject, strict: bool = False) -> CheckOutcome:
     """Run one check and classify how it ended (never raises)."""
     start = time.perf_counter()
@@ -224,7 +240,7 @@ def run_check(check: Check, subject: Subject, strict: bool = False) -> CheckOutc
         if check.expected_reason:
             message = f"expected: {check.expected_reason} -- {message}"
     except Exception as exc:  # noqa: BLE001 - a crash in the plugin is a failure of the check, not of the suite
-        where = traceback.extract_tb(exc.__traceback__)[-1]
+        where = _raising_frame(exc)
         result = "xfail" if check.expected_reason else "fail"
         message = f"raised {type(exc).__name__}: {exc} (at {where.filename}:{where.lineno})"
     return CheckOutcome(check.name, result, time.perf_counter() - start, message)
