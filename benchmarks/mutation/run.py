@@ -150,11 +150,12 @@ def summarise(work: Path, names: list[str], wall_seconds: float | None) -> dict[
                                 "estimated_seconds": meta["estimated_durations_by_key"].get(key)}
     counts = Counter(m["status"] for m in mutants.values())
     seconds = [m["seconds"] for m in mutants.values() if m["seconds"] is not None]
-    tested = counts["killed"] + counts["survived"] + counts["timeout"]
+    # Every mutant that was tried counts: "no tests" (no check calls the function) is not killed.
+    tried = len(mutants) - counts["not checked"] - counts["check was interrupted by user"]
     summary: dict[str, Any] = {
         "mutants": len(mutants),
         "counts": dict(sorted(counts.items())),
-        "killed_share": None if not tested else (counts["killed"] + counts["timeout"]) / tested,
+        "score": None if not tried else (counts["killed"] + counts["timeout"]) / tried,
         "seconds_per_mutant": None if not seconds else {
             "mean": statistics.fmean(seconds), "median": statistics.median(seconds),
             "max": max(seconds), "sum": sum(seconds)},
@@ -166,7 +167,8 @@ def summarise(work: Path, names: list[str], wall_seconds: float | None) -> dict[
     (work / "summary.json").write_text(json.dumps(summary, indent=1, ensure_ascii=False))
     survivors = [k for k, m in mutants.items() if m["status"] not in ("killed", "timeout")]
     lines = [f"# mutation run in {work.relative_to(ROOT)}", "", f"source: {json.dumps(summary['source'])}", "",
-             f"{len(mutants)} mutants: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())), ""]
+             f"{len(mutants)} mutants: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())) +
+             ("" if summary["score"] is None else f"; score (killed + timeout) / tried = {summary['score']:.1%}"), ""]
     if seconds:
         lines += [f"seconds per mutant: mean {statistics.fmean(seconds):.1f}, median {statistics.median(seconds):.1f}, "
                   f"max {max(seconds):.1f}; sum {sum(seconds):.0f}" +
@@ -205,9 +207,12 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         code = run_mutmut(work, names)
         wall = time.perf_counter() - start
+        (work / "run.json").write_text(json.dumps({"mutants": names, "exit_code": code, "wall_seconds": wall}, indent=1))
         if code != 0:
             print(f"mutmut exited with {code} after {wall:.0f} s", file=sys.stderr)
             return code
+    if wall is None and (record := work / "run.json").exists():
+        wall = json.loads(record.read_text())["wall_seconds"]
     summary = summarise(work, names, wall)
     print(json.dumps({k: v for k, v in summary.items() if k not in ("by_mutant", "globs")}, indent=1))
     print(f"details: {(work / 'summary.md').relative_to(ROOT)}")
