@@ -67,6 +67,7 @@ class ScipBackend(Backend):
         import pyscipopt
 
         start = time.perf_counter()
+        warm_start, completion = self._completed_start(model, options)
         scip = pyscipopt.Model(model.name)
         if not options.verbose:
             scip.hideOutput()
@@ -78,8 +79,9 @@ class ScipBackend(Backend):
         epigraphs = self._add_objective(scip, model, variables)
         self._add_cuts(scip, model, variables, epigraphs)
         lazy = self._install_lazy_rows(scip, model, variables)
-        if options.warm_start is not None:
-            self._add_warm_start(scip, model, variables, options.warm_start, epigraphs)
+        if warm_start is not None:
+            if self._add_warm_start(scip, model, variables, warm_start, epigraphs):
+                trace.record_start(model.objective_value(np.where(model.binary, np.round(warm_start), warm_start)))
         if options.time_limit is not None:
             remaining = max(0.01, options.time_limit - (time.perf_counter() - start))
             scip.setParam("limits/time", remaining)
@@ -91,7 +93,30 @@ class ScipBackend(Backend):
                                              options.warm_start is not None))
         if lazy is not None:
             outcome.details["lazy"] = lazy.stats.as_dict()
+        if completion is not None:
+            outcome.details["warm_start_completion"] = completion
         return outcome
+
+    def _completed_start(self, model: MIQPModel, options: SolveOptions) -> tuple[np.ndarray | None, str | None]:
+        """The warm start, its NaN values first completed by a quick SCIP solve with the others fixed.
+
+        SCIP's own completion of a partial start (heuristic ``completesol``)
+        ran to the time limit on the time-limit scene and found its solution
+        only then, so under load it found none; with the start's values fixed,
+        what is left (the encoding's binaries) is settled in presolve.  The
+        planner does the same before calling (:func:`modcore.warm_start.complete_warm_start`);
+        this makes a direct call as good.  A start that cannot be completed
+        is handed over as it is.
+        """
+        x0 = options.warm_start
+        if x0 is None:
+            return None, None
+        x0 = np.asarray(x0, float)
+        if x0.shape != (model.n_variables,) or not np.isnan(x0).any():
+            return x0, None
+        from modcore.warm_start import complete_warm_start
+
+        return complete_warm_start(model, x0, self, options)
 
     # ---- building ------------------------------------------------------------------
     def _set_parameters(self, scip: Any, options: SolveOptions, start: float) -> None:
@@ -208,28 +233,32 @@ class ScipBackend(Backend):
                 scip.addCons(expr >= float(rows.lower[r]), name=f"{rows.name}_{r}")
 
     def _add_warm_start(self, scip: Any, model: MIQPModel, variables: list[Any], x0: np.ndarray,
-                        epigraphs: dict[int, Any] | None = None) -> None:
+                        epigraphs: dict[int, Any] | None = None) -> bool:
         """The start as a MIP start: a complete one as a solution SCIP checks and keeps, else a partial one.
 
         A partial solution (NaN where the start leaves a value to SCIP) goes
         through SCIP's ``completesol`` heuristic, which re-solves the
         continuous part too: from a complete start it returned a slightly
-        worse point than the start itself.  So a complete start is given as
-        a full solution, epigraph variables included, when it satisfies the
-        model to :data:`START_FEASIBILITY`; otherwise it goes the partial way
-        (``completesol`` repairs what it can).
+        worse point than the start itself.  So a complete start that
+        satisfies the model to :data:`START_FEASIBILITY` is also given as a
+        full solution, epigraph variables included, which SCIP keeps as it
+        is; the partial one stays (``completesol`` may still improve on it,
+        or repair a start that is not feasible).  Returns True when the
+        start went in as a complete solution (SCIP's event handlers do not
+        see a solution added before the solve, so the trace records it
+        itself).
         """
         x0 = np.asarray(x0, float)
         if x0.shape != (model.n_variables,):
             raise ConfigError(f"backend 'scip': warm start has {x0.size} values, the model {model.n_variables}")
         values = np.where(model.binary, np.round(x0), x0)
-        if np.all(np.isfinite(values)) and model.max_violation(values) <= START_FEASIBILITY \
-                and self._try_complete_start(scip, model, variables, values, epigraphs or {}):
-            return
+        complete = np.all(np.isfinite(values)) and model.max_violation(values) <= START_FEASIBILITY \
+            and self._try_complete_start(scip, model, variables, values, epigraphs or {})
         sol = scip.createPartialSol()
         for j in np.flatnonzero(np.isfinite(values)):
             scip.setSolVal(sol, variables[j], float(values[j]))
         scip.addSol(sol)
+        return bool(complete)
 
     @staticmethod
     def _try_complete_start(scip: Any, model: MIQPModel, variables: list[Any], x: np.ndarray,
@@ -382,9 +411,10 @@ class _RootBound:
             return None
 
 
-_PRE_SOLVING_STAGES = frozenset({"TRANSFORMED", "INITPRESOLVE", "PRESOLVING", "EXITPRESOLVE", "PRESOLVED",
-                                  "INITSOLVE"})
-"""SCIP stages before branch and bound: a MIP start is completed here (heuristic ``completesol``)."""
+_PRE_SOLVING_STAGES = frozenset({"PROBLEM", "TRANSFORMED", "INITPRESOLVE", "PRESOLVING", "EXITPRESOLVE",
+                                  "PRESOLVED", "INITSOLVE"})
+"""SCIP stages before branch and bound: a complete MIP start is added (``PROBLEM``) or a partial one is
+completed here (heuristic ``completesol``)."""
 
 MAX_TRACE = 200
 """At most this many incumbents are kept in ``details["incumbents"]`` (first, last and a thinned middle)."""
@@ -428,6 +458,12 @@ class _IncumbentTrace:
 
         scip.includeEventhdlr(Handler(), "modcore_incumbents", "records the time and objective of each incumbent")
         return recorder
+
+    def record_start(self, objective: float) -> None:
+        """Note the complete warm start handed to SCIP before the solve (no event reports it)."""
+        if math.isfinite(objective) and not self.points:
+            self.first_stage = "PROBLEM"
+            self.points.append((time.perf_counter() - self.start, float(objective)))
 
     def record(self, scip: Any) -> None:
         """Note the current best solution (called from the event handler)."""

@@ -301,8 +301,8 @@ class WarmStartReversedBackend(ScipBackend):
     must_fail = "check_accepts_warm_start"
 
     def _add_warm_start(self, scip: Any, model: MIQPModel, variables: list[Any], x0: np.ndarray,
-                        epigraphs: dict[int, Any] | None = None) -> None:
-        super()._add_warm_start(scip, model, variables, np.asarray(x0, float)[::-1], epigraphs)
+                        epigraphs: dict[int, Any] | None = None) -> bool:
+        return super()._add_warm_start(scip, model, variables, np.asarray(x0, float)[::-1], epigraphs)
 
 
 class ObjectiveWithoutConstantBackend(ScipBackend):
