@@ -43,6 +43,10 @@ released first), and the best is kept; then ``refine_rounds`` searches on a
 grid shifted to hold that solution try to improve it.  The returned ``x`` is
 a continuous solution the planner verifies like any other backend's.
 
+The warm start.  It is a hint on the grid (its NaN values completed by a short CP-SAT solve); a
+start off the grid may be cut off by the rounding, so a complete start that satisfies the model
+is returned itself when CP-SAT finds nothing better (:func:`_keep_start`).
+
 What is reported, and why.  ``details``: ``grid`` (every class's grid),
 ``discretised_objective`` (the model's objective at the best grid solution:
 what CP-SAT minimised), ``polished_objective``, ``cpsat_status``,
