@@ -4,12 +4,13 @@ A backend declares what it can take as :class:`Capabilities` (data, checked by
 :func:`check_capabilities` before dispatch) and returns a
 :class:`BackendResult` with its own status, incumbent, bound and gap.  The
 planner never trusts that status alone: it re-checks every incumbent.
+:class:`~modcore.status.Status` lives in :mod:`modcore.status` and is
+re-exported here.
 """
 
 from __future__ import annotations
 
 import abc
-import enum
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -18,21 +19,17 @@ import numpy as np
 from modcore.errors import CapabilityError
 from modcore.model import MIQPModel
 from modcore.options import Configurable
+from modcore.status import Status
 
-
-class Status(str, enum.Enum):
-    """Outcome of a solve (spec section 3)."""
-
-    OPTIMAL = "optimal"
-    FEASIBLE = "feasible"
-    INFEASIBLE = "infeasible"
-    NO_SOLUTION = "no_solution"
-    ERROR = "error"
-
-    @property
-    def has_solution(self) -> bool:
-        """True for optimal and feasible."""
-        return self in (Status.OPTIMAL, Status.FEASIBLE)
+__all__ = [
+    "Backend",
+    "BackendResult",
+    "Capabilities",
+    "SolveOptions",
+    "Status",
+    "check_capabilities",
+    "relative_gap",
+]
 
 
 @dataclass(frozen=True)

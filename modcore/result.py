@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from modcore.backend import Status
+from modcore.status import Status
 from modcore.costs import compute_costs
 from modcore.dynamics import RobotDynamics
 from modcore.errors import ResultError
