@@ -12,6 +12,7 @@ separable (a sum of ``w x_j^2`` and linear terms): the path term is written on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from modcore.encoding import CollisionContext, CollisionEncoding, CostView, Enco
 from modcore.errors import ConfigError, SceneError
 from modcore.model import MIQPModel
 from modcore.scene import SCENE_TOLERANCE, Scene
+
+if TYPE_CHECKING:
+    from modcore.result import Result
 
 ROBOT_STATE = "robot_state"
 ROBOT_CONTROL = "robot_control"
@@ -41,7 +45,11 @@ class Trajectory:
 
 @dataclass
 class BuiltModel:
-    """A model with what is needed to read it back and to explain it."""
+    """A model with what is needed to read it back and to explain it.
+
+    :meth:`trajectory` reads a solution vector's arrays, :meth:`vector` writes
+    a trajectory (or a result's) back into a vector.
+    """
 
     model: MIQPModel
     scene: Scene
@@ -61,6 +69,41 @@ class BuiltModel:
             obstacles=m.value(x, OBSTACLE_STATE).reshape(n, T, 3),
             velocities=m.value(x, OBSTACLE_VELOCITY).reshape(n, T - 1, 3),
         )
+
+    def vector(self, source: Trajectory | Result) -> np.ndarray:
+        """The solution vector of a trajectory: the inverse of :meth:`trajectory`.
+
+        Parameters
+        ----------
+        source
+            A :class:`Trajectory`, or a :class:`~modcore.result.Result` with a
+            solution (its obstacles by name in the scene's order; their
+            velocities are then ``diff(states) / tau``).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_variables,)``: the robot's states, controls and steps
+            (``p_{k+1} - p_k`` over the pose), the obstacles' states and
+            velocities; NaN for every variable the trajectory does not give
+            (the encoding's own: side binaries, copies), e.g. a partial warm
+            start to complete (:func:`modcore.warm_start.complete_warm_start`).
+        """
+        model, scene = self.model, self.scene
+        x = np.full(model.n_variables, np.nan)
+        robot = np.asarray(source.robot, float)
+        x[model.blocks[ROBOT_STATE]] = robot
+        x[model.blocks[ROBOT_CONTROL]] = np.asarray(source.controls, float)
+        x[model.blocks[ROBOT_STEP]] = np.diff(robot[:, list(self.robot_dynamics.pose_indices)], axis=0)
+        if scene.obstacles:
+            if isinstance(source, Trajectory):
+                obstacles, velocities = np.asarray(source.obstacles, float), np.asarray(source.velocities, float)
+            else:
+                obstacles = source.obstacle_array(scene)
+                velocities = np.diff(obstacles, axis=1) / scene.tau
+            x[model.blocks[OBSTACLE_STATE]] = obstacles
+            x[model.blocks[OBSTACLE_VELOCITY]] = velocities
+        return x
 
 
 def reachable_boxes(

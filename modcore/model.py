@@ -25,10 +25,28 @@ named groups, both vectorised: a row group is a list of ``(coefficient,
 variable index)`` terms broadcast to the same length, so one call adds
 thousands of rows.  ``P`` must be positive semidefinite (the model is convex
 but for the binaries).
+
+Builders change the model in place while an encoding writes it:
+:meth:`MIQPModel.add_variables`, :meth:`~MIQPModel.add_rows`,
+:meth:`~MIQPModel.add_quadratic`, :meth:`~MIQPModel.add_squares`,
+:meth:`~MIQPModel.add_linear`, :meth:`~MIQPModel.add_constant`,
+:meth:`~MIQPModel.add_cone_rows`, :meth:`~MIQPModel.add_objective_rows`,
+:meth:`~MIQPModel.tighten_bounds` and :meth:`~MIQPModel.set_lazy`.
+
+Transforms, for backends and strategies, return a NEW model and leave this
+one untouched (same variables, blocks and row order, so a solution of the
+new model is a solution vector of this one): :meth:`MIQPModel.copy`,
+:meth:`~MIQPModel.fixed` (variables fixed at a vector's values),
+:meth:`~MIQPModel.relaxed` (integrality dropped),
+:meth:`~MIQPModel.with_bounds` (bounds tightened) and
+:meth:`~MIQPModel.mark_lazy` (rows flagged lazy).  Nothing outside this
+module writes the model's private fields.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from copy import deepcopy
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
@@ -36,6 +54,10 @@ import numpy as np
 import scipy.sparse as sp
 
 ArrayLike = np.ndarray | float | int | Sequence[float]
+RowSelection = str | Sequence[str] | np.ndarray | Sequence[int]
+"""Rows named by a row-group name, a list of names, a boolean mask over the rows or row indices."""
+
+__all__ = ["ArrayLike", "ConeRows", "MIQPModel", "ObjectiveRows", "RowGroup", "RowSelection"]
 
 
 @dataclass(frozen=True)
@@ -105,7 +127,9 @@ class MIQPModel:
 
     Use :meth:`add_variables`, :meth:`add_rows`, :meth:`add_quadratic`,
     :meth:`add_linear` and :meth:`add_constant`; read with the properties
-    ``A``, ``P``, ``q`` and the arrays ``lb``, ``ub``, ``binary``.
+    ``A``, ``P``, ``q`` and the arrays ``lb``, ``ub``, ``binary``; derive new
+    models with :meth:`copy`, :meth:`fixed`, :meth:`relaxed`,
+    :meth:`with_bounds` and :meth:`mark_lazy` (see the module docstring).
     """
 
     name: str = "mod"
@@ -262,6 +286,74 @@ class MIQPModel:
         self.row_groups[name] = group
         self._cache.clear()
         return group
+
+    def set_lazy(self, rows: RowSelection, lazy: bool = True) -> None:
+        """Flag ``rows`` lazy (or, with ``lazy=False``, eager) in place: a builder, for encodings.
+
+        Parameters
+        ----------
+        rows
+            A row-group name, a list of names, a boolean mask over the rows
+            or an array of row indices.
+        lazy
+            The flag to set.
+
+        Notes
+        -----
+        A row group's ``lazy`` becomes True when every row of it is lazy.
+        :meth:`mark_lazy` does the same on a new model.
+        """
+        mask = self.row_mask(rows)
+        flags = self.row_lazy.copy()
+        flags[mask] = bool(lazy)
+        self._row_lazy = [flags] if self._m else []
+        self.row_groups = {
+            name: dataclasses.replace(g, lazy=bool(flags[g.start:g.start + g.count].all())) if g.count else g
+            for name, g in self.row_groups.items()
+        }
+        self._cache.clear()
+
+    def row_mask(self, rows: RowSelection) -> np.ndarray:
+        """Boolean mask over the rows of a selection (group names, a mask or row indices).
+
+        Parameters
+        ----------
+        rows
+            A row-group name, a list of names, a boolean mask of length
+            ``n_rows`` or an array of row indices.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_rows,)`` booleans.
+
+        Raises
+        ------
+        ValueError
+            For an unknown group name, a mask of the wrong length or an index out of range.
+        """
+        mask = np.zeros(self._m, bool)
+        names = [rows] if isinstance(rows, str) else rows
+        if isinstance(names, (list, tuple)) and names and all(isinstance(n, str) for n in names):
+            for name in names:
+                group = self.row_groups.get(name)
+                if group is None:
+                    known = ", ".join(sorted(self.row_groups)) or "none"
+                    raise ValueError(f"no row group {name!r} in model {self.name!r}; row groups: {known}")
+                mask[group.start:group.start + group.count] = True
+            return mask
+        selection = np.asarray(rows)
+        if selection.size == 0:
+            return mask
+        if selection.dtype == bool:
+            if selection.shape != (self._m,):
+                raise ValueError(f"a row mask must have one entry per row ({self._m}), got shape {selection.shape}")
+            return selection.copy()
+        index = selection.reshape(-1).astype(np.int64)
+        if np.any((index < 0) | (index >= self._m)):
+            raise ValueError(f"a row index is out of range: the model has {self._m} rows")
+        mask[index] = True
+        return mask
 
     @property
     def row_lazy(self) -> np.ndarray:
@@ -495,6 +587,183 @@ class MIQPModel:
             **({"cone_rows": sum(len(r.epigraph) for r in self.cone_rows),
                 "objective_rows": sum(len(r.lower) for r in self.objective_rows)} if self.has_cuts else {}),
         }
+
+    # ---- transforms: new models, this one untouched ----------------------------------
+    def copy(self, name: str | None = None) -> "MIQPModel":
+        """An independent (deep) copy of the model.
+
+        Parameters
+        ----------
+        name
+            The copy's name; None keeps this model's.
+
+        Returns
+        -------
+        MIQPModel
+            An equal model that shares no array with this one: building on
+            either leaves the other untouched.
+        """
+        copy = deepcopy(self)
+        if name is not None:
+            copy.name = name
+        return copy
+
+    def with_bounds(self, lb: ArrayLike | None = None, ub: ArrayLike | None = None, *,
+                    name: str | None = None) -> "MIQPModel":
+        """A new model whose variable bounds are this model's intersected with ``[lb, ub]``.
+
+        Parameters
+        ----------
+        lb, ub
+            Lower and upper bounds, one per variable (or broadcast to
+            ``n_variables``); None, NaN or an infinite bound leaves that bound as it is.
+            Bounds are only tightened, never widened.
+        name
+            The new model's name; None keeps this model's.
+
+        Returns
+        -------
+        MIQPModel
+            The same model with tighter bounds (binaries stay binaries).
+
+        Raises
+        ------
+        ValueError
+            When a tightened lower bound is above its upper bound.
+        """
+        new_lb, new_ub = self.lb.copy(), self.ub.copy()
+        if lb is not None:
+            new_lb = np.fmax(new_lb, np.broadcast_to(np.asarray(lb, float), new_lb.shape))
+        if ub is not None:
+            new_ub = np.fmin(new_ub, np.broadcast_to(np.asarray(ub, float), new_ub.shape))
+        if np.any(new_lb > new_ub + 1e-12):
+            j = int(np.flatnonzero(new_lb > new_ub + 1e-12)[0])
+            raise ValueError(f"with_bounds: the bounds of variable {j} cross ({new_lb[j]:g} > {new_ub[j]:g})")
+        return self._derived(self.name if name is None else name, lb=new_lb, ub=new_ub)
+
+    def fixed(self, x: np.ndarray, index: np.ndarray | None = None, *, name: str | None = None) -> "MIQPModel":
+        """A new model with variables fixed (``lb = ub``) at the values of ``x``; NaN leaves a variable free.
+
+        Parameters
+        ----------
+        x
+            A vector of ``n_variables`` values; only the entries of ``index``
+            are read, and a NaN (or infinite) entry leaves its variable free.
+        index
+            The variables to fix (indices of any shape, or a boolean mask);
+            None fixes the binaries.
+        name
+            The new model's name; None gives ``"<name>-fixed"``.
+
+        Returns
+        -------
+        MIQPModel
+            The same model restricted: a binary's value is rounded, every value
+            clipped into its variable's bounds, and binaries stay binaries (their
+            indicator rows stay too; :meth:`relaxed` turns the model of fixed
+            binaries into a continuous one).  A solution of it is a solution of
+            this model.
+
+        Raises
+        ------
+        ValueError
+            When ``x`` does not have one value per variable.
+        """
+        x = np.asarray(x, float)
+        if x.shape != (self._n,):
+            raise ValueError(f"fixed: x has {x.size} values, the model {self._n}")
+        binary = self.binary
+        if index is None:
+            chosen = np.flatnonzero(binary)
+        else:
+            selection = np.asarray(index)
+            chosen = np.flatnonzero(selection) if selection.dtype == bool else selection.reshape(-1).astype(np.int64)
+        chosen = chosen[np.isfinite(x[chosen])]
+        values = np.where(binary[chosen], np.round(x[chosen]), x[chosen])
+        lb, ub = self.lb.copy(), self.ub.copy()
+        lb[chosen] = ub[chosen] = np.clip(values, lb[chosen], ub[chosen])
+        return self._derived(f"{self.name}-fixed" if name is None else name, lb=lb, ub=ub)
+
+    def relaxed(self, *, name: str | None = None) -> "MIQPModel":
+        """A new model with integrality dropped: every binary a continuous variable in its bounds.
+
+        Parameters
+        ----------
+        name
+            The new model's name; None gives ``"<name>-relaxed"``.
+
+        Returns
+        -------
+        MIQPModel
+            The continuous relaxation; it has no binaries and no indicator
+            rows.  An indicator row whose binary is fixed (``lb == ub``)
+            becomes a plain row when the binary is fixed at the row's value,
+            and is freed (both sides infinite, kept in place so that row
+            indices do not change) otherwise; the indicator row of a free
+            binary is freed.  Its optimum is a lower bound of this model's;
+            with every binary fixed (``model.fixed(x).relaxed()``) it is the
+            convex QP of those binaries.
+        """
+        lower, upper = self.row_lower.copy(), self.row_upper.copy()
+        indicator = self.row_indicator
+        rows = np.flatnonzero(indicator >= 0)
+        if rows.size:
+            binaries = indicator[rows]
+            lb, ub = self.lb[binaries], self.ub[binaries]
+            holds = (lb == ub) & (np.round(lb) == self.row_indicator_value[rows])
+            lower[rows[~holds]], upper[rows[~holds]] = -np.inf, np.inf
+        derived = self._derived(f"{self.name}-relaxed" if name is None else name)
+        derived._binary = [np.zeros(self._n, bool)] if self._n else []
+        if self._m:
+            derived._row_l, derived._row_u = [lower], [upper]
+            derived._row_ind_var, derived._row_ind_val = [np.full(self._m, -1, np.int64)], [np.zeros(self._m)]
+        derived.row_groups = {
+            k: dataclasses.replace(g, indicator=False) if g.indicator else g for k, g in self.row_groups.items()
+        }
+        return derived
+
+    def mark_lazy(self, rows: RowSelection, *, name: str | None = None) -> "MIQPModel":
+        """A new model with ``rows`` flagged lazy (:meth:`set_lazy` on a copy).
+
+        Parameters
+        ----------
+        rows
+            A row-group name, a list of names, a boolean mask over the rows or row indices.
+        name
+            The new model's name; None keeps this model's.
+
+        Returns
+        -------
+        MIQPModel
+            The same problem; a backend with ``Capabilities.lazy`` may add
+            those rows on demand.
+        """
+        derived = self._derived(self.name if name is None else name)
+        derived.set_lazy(rows)
+        return derived
+
+    def _derived(self, name: str, lb: np.ndarray | None = None, ub: np.ndarray | None = None) -> "MIQPModel":
+        """A new model sharing this one's arrays (never written in place) in lists, dicts and a cache of its own."""
+        return dataclasses.replace(
+            self,
+            name=name,
+            blocks=dict(self.blocks),
+            row_groups=dict(self.row_groups),
+            _lb=list(self._lb) if lb is None else [lb],
+            _ub=list(self._ub) if ub is None else [ub],
+            _binary=list(self._binary) if lb is None and ub is None else [self.binary.copy()],
+            _rows=list(self._rows),
+            _row_l=list(self._row_l),
+            _row_u=list(self._row_u),
+            _row_lazy=list(self._row_lazy),
+            _row_ind_var=list(self._row_ind_var),
+            _row_ind_val=list(self._row_ind_val),
+            _p_terms=list(self._p_terms),
+            _q_terms=list(self._q_terms),
+            cone_rows=list(self.cone_rows),
+            objective_rows=list(self.objective_rows),
+            _cache={},
+        )
 
     def _cached(self, key: str, build):  # type: ignore[no-untyped-def]
         if key not in self._cache:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from copy import deepcopy
 
 import numpy as np
 
@@ -25,12 +24,12 @@ from modcore.model import MIQPModel
 
 
 def fix_binaries(model: MIQPModel, x: np.ndarray) -> MIQPModel:
-    """A copy of ``model`` whose binaries are fixed at ``round(x)`` (``lb = ub``).
+    """A copy of ``model`` whose binaries are fixed at ``round(x)``: ``model.fixed(x).relaxed()``.
 
     The fixed binaries become continuous variables with equal bounds, so the
     copy has no binaries and a backend without them (``binary=False``) takes
     it; an indicator row becomes a plain row when its binary is fixed at the
-    row's value and is dropped otherwise.  Blocks, row groups and the
+    row's value and is freed otherwise.  Blocks, row groups and the
     variable order are unchanged, so a solution of the copy is a solution
     vector of ``model``.
 
@@ -42,66 +41,19 @@ def fix_binaries(model: MIQPModel, x: np.ndarray) -> MIQPModel:
     x = np.asarray(x, float)
     if x.shape != (model.n_variables,):
         raise ModcoreError(f"fix_binaries: x has {x.size} values, the model {model.n_variables}")
-    binary = model.binary
-    values = np.round(x[binary])
-    if not np.all(np.isfinite(values)):
+    if not np.all(np.isfinite(x[model.binary])):
         raise ModcoreError("fix_binaries: a binary value in x is not finite")
-    lb, ub = model.lb.copy(), model.ub.copy()
-    lb[binary] = ub[binary] = np.clip(values, 0.0, 1.0)
-    fixed_x = np.where(binary, lb, 0.0)
-    keep = _active_indicator_rows(model, fixed_x)
-    return _continuous_copy(model, lb, ub, keep, f"{model.name}-fixed")
+    return model.fixed(x).relaxed(name=f"{model.name}-fixed")
 
 
 def relax_binaries(model: MIQPModel) -> MIQPModel:
-    """A copy of ``model`` whose binaries are continuous in ``[0, 1]``: its continuous relaxation.
+    """The continuous relaxation of ``model`` (binaries continuous in their bounds): ``model.relaxed()``.
 
-    Indicator rows are dropped (they hold only for some values of their
-    binary).  If the relaxation is infeasible, so is the model; its optimum
-    is a lower bound of the model's.
+    Indicator rows are freed, but for those whose binary the model fixes
+    (see :meth:`MIQPModel.relaxed`).  If the relaxation is infeasible, so
+    is the model; its optimum is a lower bound of the model's.
     """
-    indicator = _row_indicator(model)
-    return _continuous_copy(model, model.lb.copy(), model.ub.copy(), indicator < 0, f"{model.name}-relaxed")
-
-
-def _row_indicator(model: MIQPModel) -> np.ndarray:
-    """Each row's indicator binary (-1 for a plain row); all -1 for a model without indicator rows."""
-    indicator = getattr(model, "row_indicator", None)
-    return np.full(model.n_rows, -1, np.int64) if indicator is None else np.asarray(indicator, np.int64)
-
-
-def _active_indicator_rows(model: MIQPModel, x: np.ndarray) -> np.ndarray:
-    """Rows to keep when the binaries take ``x``'s values: plain rows and indicator rows that are on."""
-    indicator = _row_indicator(model)
-    keep = indicator < 0
-    if not keep.all():
-        values = np.asarray(getattr(model, "row_indicator_value"), float)
-        on = np.round(x[np.maximum(indicator, 0)]) == values
-        keep = keep | ((indicator >= 0) & on)
-    return keep
-
-
-def _continuous_copy(model: MIQPModel, lb: np.ndarray, ub: np.ndarray, keep_rows: np.ndarray, name: str) -> MIQPModel:
-    """``model`` with new bounds, no binary flags, no indicator rows and the rows not kept made free.
-
-    A row that is not kept stays in place (so row indices are unchanged) with
-    both sides infinite.  The copy is made through the model's own fields,
-    the way :meth:`MIQPModel.tighten_bounds` rewrites them.
-    """
-    copy = deepcopy(model)
-    copy.name = name
-    n, m = model.n_variables, model.n_rows
-    copy._lb, copy._ub, copy._binary = [lb], [ub], [np.zeros(n, bool)]
-    lower, upper = model.row_lower.copy(), model.row_upper.copy()
-    lower[~keep_rows], upper[~keep_rows] = -np.inf, np.inf
-    copy._row_l, copy._row_u = ([lower], [upper]) if m else ([], [])
-    if hasattr(copy, "_row_ind_var") and m:
-        copy._row_ind_var = [np.full(m, -1, np.int64)]
-        copy._row_ind_val = [np.zeros(m)]
-        copy.row_groups = {k: dataclasses.replace(g, indicator=False) if getattr(g, "indicator", False) else g
-                           for k, g in copy.row_groups.items()}
-    copy._cache.clear()
-    return copy
+    return model.relaxed()
 
 
 def release_binaries(model: MIQPModel, x: np.ndarray, tolerance: float = 1e-9) -> np.ndarray:
@@ -132,7 +84,7 @@ def release_binaries(model: MIQPModel, x: np.ndarray, tolerance: float = 1e-9) -
     x[model.binary] = np.round(x[model.binary])
     a = model.A.tocsc()
     lower, upper = model.row_lower, model.row_upper
-    indicator = _row_indicator(model)
+    indicator = model.row_indicator
     free_cost = (model.q == 0) & (model.P.diagonal() == 0)
     continuous_rows = np.asarray((abs(model.A) @ (~model.binary).astype(float)) > 0).reshape(-1)
     activity = model.A @ x
@@ -150,7 +102,7 @@ def release_binaries(model: MIQPModel, x: np.ndarray, tolerance: float = 1e-9) -
         slack = np.where(has_lower, activity[rows] - lower[rows], upper[rows] - activity[rows])[mixed & (change != 0)]
         candidates.append((float(slack.min()) if slack.size else np.inf, int(j)))
     ind_rows = np.flatnonzero(indicator >= 0)
-    ind_values = np.asarray(getattr(model, "row_indicator_value", np.zeros(model.n_rows)), float)
+    ind_values = model.row_indicator_value
     for _, j in sorted(candidates):
         rows, coefs = a.indices[a.indptr[j]:a.indptr[j + 1]], a.data[a.indptr[j]:a.indptr[j + 1]]
         new_value = 1.0 - x[j]

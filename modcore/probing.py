@@ -28,8 +28,6 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, SolveOptions, Status
 from modcore.cost_bounds import CAP_SLACK
 from modcore.model import MIQPModel
-from modcore.polish import relax_binaries
-from modcore.warm_start import fix_known_variables
 
 PROBE_MARGIN = 1e-5
 """Relative margin above the cap before a relaxation's optimum rules a value out."""
@@ -61,16 +59,14 @@ class _Relaxation:
     """The continuous relaxation of a model, re-solved under changing bounds."""
 
     def __init__(self, model: MIQPModel, backend: Backend, deadline: float) -> None:
-        self.model = relax_binaries(model)
+        self.model = model.relaxed()
         self.backend, self.deadline, self.solves = backend, deadline, 0
 
     def solve(self, lb: np.ndarray, ub: np.ndarray) -> BackendResult:
-        """The relaxation's optimum under ``lb <= x <= ub``."""
-        self.model._lb, self.model._ub = [lb], [ub]  # same shape: only the bounds change
-        self.model._cache.clear()
+        """The relaxation's optimum under ``lb <= x <= ub`` (within the relaxation's own bounds)."""
         self.solves += 1
         remaining = max(0.5, self.deadline - time.perf_counter())
-        return self.backend.solve(self.model, SolveOptions(time_limit=remaining))
+        return self.backend.solve(self.model.with_bounds(lb, ub), SolveOptions(time_limit=remaining))
 
 
 def _rules_out(outcome: BackendResult, limit: float) -> bool:
@@ -150,4 +146,4 @@ def _finish(
     values = np.full(model.n_variables, np.nan)
     fixed = binaries[lb[binaries] == ub[binaries]]
     values[fixed] = lb[fixed]
-    return fix_known_variables(model, values, "probed"), report
+    return model.fixed(values, fixed, name=f"{model.name}-probed"), report

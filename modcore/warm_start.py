@@ -12,12 +12,11 @@ settles in presolve.  It works for every encoding, built-in or not.
 from __future__ import annotations
 
 import dataclasses
-from copy import deepcopy
 
 import numpy as np
 
 from modcore.backend import Backend, SolveOptions
-from modcore.formulation import OBSTACLE_STATE, OBSTACLE_VELOCITY, ROBOT_CONTROL, ROBOT_STATE, ROBOT_STEP, BuiltModel
+from modcore.formulation import BuiltModel
 from modcore.model import MIQPModel
 from modcore.result import Result
 
@@ -26,29 +25,23 @@ COMPLETION_TIME_LIMIT = 10.0
 
 
 def warm_start_vector(built: BuiltModel, start: Result) -> np.ndarray:
-    """A (partial) solution vector from a result's trajectory; NaN where unknown (encoding variables)."""
-    model, scene = built.model, built.scene
-    x = np.full(model.n_variables, np.nan)
-    robot = np.asarray(start.robot, float)
-    x[model.blocks[ROBOT_STATE]] = robot
-    x[model.blocks[ROBOT_CONTROL]] = np.asarray(start.controls, float)
-    pose = list(built.robot_dynamics.pose_indices)
-    x[model.blocks[ROBOT_STEP]] = np.diff(robot[:, pose], axis=0)
-    if scene.obstacles:
-        obstacles = start.obstacle_array(scene)
-        x[model.blocks[OBSTACLE_STATE]] = obstacles
-        x[model.blocks[OBSTACLE_VELOCITY]] = np.diff(obstacles, axis=1) / scene.tau
-    return x
+    """A (partial) solution vector from a result's trajectory; NaN where unknown (encoding variables).
+
+    The same as :meth:`modcore.formulation.BuiltModel.vector`, kept under this name.
+    """
+    return built.vector(start)
 
 
 def fix_known_variables(model: MIQPModel, x: np.ndarray, suffix: str = "completion") -> MIQPModel:
-    """A copy of ``model`` (named ``name-suffix``) with every finite entry of ``x`` fixed, clipped into its bounds."""
-    known = np.flatnonzero(np.isfinite(x))
-    value = np.clip(x[known], model.lb[known], model.ub[known])
-    copy = deepcopy(model)
-    copy.name = f"{model.name}-{suffix}"
-    copy.tighten_bounds(known, value, value)
-    return copy
+    """A copy of ``model`` (named ``name-suffix``) with every finite entry of ``x`` fixed, clipped into its bounds.
+
+    ``x``'s values are taken as they are (a binary's too, unrounded): the
+    bounds are intersected with them (:meth:`MIQPModel.with_bounds`); NaN
+    entries stay free.
+    """
+    x = np.asarray(x, float)
+    value = np.where(np.isfinite(x), np.clip(x, model.lb, model.ub), np.nan)
+    return model.with_bounds(value, value, name=f"{model.name}-{suffix}")
 
 
 def complete_warm_start(

@@ -113,7 +113,7 @@ def test_linear_hull_without_cuts_is_exact_and_cuts_hold_at_the_optimum() -> Non
     built = planner.build(reference.scene)
     with_cuts = planner.backend.solve(built.model, SolveOptions(time_limit=TIME_LIMIT))
     assert built.model.cut_violation(with_cuts.x) < 1e-5
-    bare = dataclasses.replace(built.model, cone_rows=[], objective_rows=[], _cache={})
+    bare = dataclasses.replace(built.model.copy(), cone_rows=[], objective_rows=[])  # the cuts dropped
     without = planner.backend.solve(bare, SolveOptions(time_limit=TIME_LIMIT))
     assert without.objective == pytest.approx(reference.objective, rel=REL)
     assert with_cuts.objective == pytest.approx(reference.objective, rel=REL)

@@ -176,6 +176,158 @@ def test_max_violation_of_rows_bounds_and_integrality() -> None:
     assert m.summary() == {"variables": 3, "binaries": 1, "rows": 1, "nonzeros": 2, "quadratic_nonzeros": 0}
 
 
+# ---- transforms: new models, the original untouched ----------------------------------------
+
+
+def _small_mixed() -> MIQPModel:
+    """x in [-2, 2]^2, binaries z0, z1; a plain row, a lazy group, an indicator row on each binary."""
+    m = MIQPModel("small")
+    x = m.add_variables("x", 2, lower=-2.0, upper=2.0)
+    z = m.add_variables("z", 2, binary=True)
+    m.add_rows("sum", [(1.0, x[0]), (1.0, x[1])], lower=-1.0, upper=3.0)
+    m.add_rows("sep", [(1.0, x), (4.0, z)], lower=1.0)
+    m.add_rows("on_when_1", [(1.0, x[0])], lower=0.5, indicator=(z[0:1], 1.0))
+    m.add_rows("on_when_0", [(1.0, x[1])], upper=-0.5, indicator=(z[1:2], 0.0))
+    m.add_squares(x, 1.0)
+    m.add_linear(z, 0.5)
+    m.add_constant(2.0)
+    return m
+
+
+def _snapshot(m: MIQPModel) -> dict:
+    """Everything a transform could change, copied."""
+    return {
+        "name": m.name, "lb": m.lb.copy(), "ub": m.ub.copy(), "binary": m.binary.copy(), "A": m.A.toarray(),
+        "l": m.row_lower.copy(), "u": m.row_upper.copy(), "lazy": m.row_lazy.copy(), "ind": m.row_indicator.copy(),
+        "groups": dict(m.row_groups), "P": m.P.toarray(), "q": m.q.copy(), "c": m.constant,
+    }
+
+
+def _assert_unchanged(m: MIQPModel, before: dict) -> None:
+    after = _snapshot(m)
+    for key, value in before.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(after[key], value, err_msg=key)
+        else:
+            assert after[key] == value, key
+
+
+def test_copy_is_independent() -> None:
+    m = _small_mixed()
+    before = _snapshot(m)
+    c = m.copy(name="other")
+    assert c is not m and c.name == "other"
+    _assert_unchanged(c, {**before, "name": "other"})
+    c.add_variables("extra", 3)
+    c.add_rows("more", [(1.0, c.blocks["extra"])], lower=0.0)
+    c.tighten_bounds(c.blocks["x"], upper=1.0)
+    _assert_unchanged(m, before)
+    assert m.n_variables == 4 and "extra" not in m.blocks
+
+
+def test_with_bounds_tightens_only_and_leaves_the_original() -> None:
+    m = _small_mixed()
+    before = _snapshot(m)
+    t = m.with_bounds(lb=[-1.0, -5.0, np.nan, -np.inf], ub=np.array([np.inf, 1.5, 0.0, 1.0]))
+    np.testing.assert_array_equal(t.lb, [-1.0, -2.0, 0.0, 0.0])  # -5 does not widen; NaN and -inf leave it
+    np.testing.assert_array_equal(t.ub, [2.0, 1.5, 0.0, 1.0])
+    assert t.n_binaries == 2 and t.name == "small" and (t.A != m.A).nnz == 0
+    assert m.with_bounds(ub=0.5).ub.tolist() == [0.5, 0.5, 0.5, 0.5]  # a scalar broadcasts
+    with pytest.raises(ValueError, match="cross"):
+        m.with_bounds(lb=[3.0, 0.0, 0.0, 0.0])
+    _assert_unchanged(m, before)
+
+
+def test_fixed_binaries_by_default_with_nan_left_free() -> None:
+    m = _small_mixed()
+    before = _snapshot(m)
+    f = m.fixed(np.array([0.3, -0.7, 0.9999, np.nan]))
+    np.testing.assert_array_equal(f.lb, [-2.0, -2.0, 1.0, 0.0])  # z0 rounded to 1, z1 NaN: free, x not touched
+    np.testing.assert_array_equal(f.ub, [2.0, 2.0, 1.0, 1.0])
+    assert f.n_binaries == 2 and f.has_indicators and f.name == "small-fixed"  # a restriction of the same model
+    _assert_unchanged(m, before)
+    with pytest.raises(ValueError, match="values"):
+        m.fixed(np.zeros(3))
+
+
+def test_fixed_given_variables_clipped_into_their_bounds() -> None:
+    m = _small_mixed()
+    before = _snapshot(m)
+    x = np.array([5.0, np.nan, 0.0, 1.0])
+    f = m.fixed(x, np.array([0, 1]), name="pinned")
+    np.testing.assert_array_equal(f.lb, [2.0, -2.0, 0.0, 0.0])  # 5 clipped to the upper bound 2; x1 NaN: free
+    np.testing.assert_array_equal(f.ub, [2.0, 2.0, 1.0, 1.0])  # binaries not among the given ones
+    mask = m.fixed(x, np.array([False, False, False, True]))
+    assert mask.lb.tolist() == [-2.0, -2.0, 0.0, 1.0] and mask.ub.tolist() == [2.0, 2.0, 1.0, 1.0]
+    assert f.name == "pinned"
+    _assert_unchanged(m, before)
+
+
+def test_relaxed_drops_integrality_and_frees_indicator_rows() -> None:
+    m = _small_mixed()
+    before = _snapshot(m)
+    r = m.relaxed()
+    assert r.n_binaries == 0 and not r.has_indicators and r.name == "small-relaxed"
+    np.testing.assert_array_equal(r.lb, m.lb)
+    np.testing.assert_array_equal(r.ub, m.ub)
+    assert np.isinf(r.row_lower[3]) and np.isinf(r.row_upper[4])  # both indicator rows freed, kept in place
+    np.testing.assert_array_equal(r.row_lower[:3], m.row_lower[:3])
+    assert r.n_rows == m.n_rows and not any(g.indicator for g in r.row_groups.values())
+    assert r.objective_value(np.array([0.5, 0.5, 0.5, 0.5])) == m.objective_value(np.array([0.5, 0.5, 0.5, 0.5]))
+    _assert_unchanged(m, before)
+
+
+def test_fixed_then_relaxed_resolves_indicator_rows_by_their_fixed_binary() -> None:
+    m = _small_mixed()
+    q = m.fixed(np.array([np.nan, np.nan, 1.0, 1.0])).relaxed()  # z0 = 1: its row on; z1 = 1: its row off
+    assert q.n_binaries == 0 and not q.has_indicators
+    assert q.row_lower[3] == 0.5 and np.isinf(q.row_lower[4]) and np.isinf(q.row_upper[4])
+    assert q.max_violation(np.array([0.0, 0.0, 1.0, 1.0])) == pytest.approx(0.5)  # the plain row x0 >= 0.5 binds
+    half = m.fixed(np.array([np.nan, np.nan, 0.0, np.nan])).relaxed()  # z0 = 0: its row off; z1 free: off too
+    assert np.isinf(half.row_lower[3]) and np.isinf(half.row_upper[4])
+
+
+def test_mark_lazy_by_group_mask_or_index() -> None:
+    m = _small_mixed()
+    before = _snapshot(m)
+    by_name = m.mark_lazy("sep")
+    assert by_name.row_lazy.tolist() == [False, True, True, False, False] and by_name.row_groups["sep"].lazy
+    assert not by_name.row_groups["sum"].lazy and by_name.name == "small"
+    by_names = m.mark_lazy(["sum", "on_when_1"])
+    assert by_names.row_lazy.tolist() == [True, False, False, True, False]
+    by_mask = m.mark_lazy(np.array([False, True, False, False, False]))
+    assert by_mask.row_lazy.tolist() == [False, True, False, False, False]
+    assert not by_mask.row_groups["sep"].lazy  # a group is lazy when all of its rows are
+    by_index = m.mark_lazy(np.array([4]))
+    assert by_index.row_lazy.tolist() == [False, False, False, False, True] and by_index.row_groups["on_when_0"].lazy
+    with pytest.raises(ValueError, match="no row group 'nonesuch'"):
+        m.mark_lazy("nonesuch")
+    with pytest.raises(ValueError, match="one entry per row"):
+        m.mark_lazy(np.array([True, False]))
+    with pytest.raises(ValueError, match="out of range"):
+        m.mark_lazy(np.array([5]))
+    _assert_unchanged(m, before)
+
+
+def test_set_lazy_is_the_in_place_builder() -> None:
+    m = _small_mixed()
+    m.set_lazy("sep")
+    assert m.row_lazy.tolist() == [False, True, True, False, False] and m.row_groups["sep"].lazy
+    m.set_lazy(np.array([2]), lazy=False)
+    assert m.row_lazy.tolist() == [False, True, False, False, False] and not m.row_groups["sep"].lazy
+    m.add_rows("late", [(1.0, m.blocks["x"])], lower=0.0, lazy=True)  # rows added after keep their own flag
+    assert m.row_lazy.tolist() == [False, True, False, False, False, True, True]
+
+
+def test_transforms_keep_blocks_and_do_not_share_what_they_change() -> None:
+    m = _small_mixed()
+    for derived in (m.copy(), m.with_bounds(ub=1.0), m.fixed(np.ones(4)), m.relaxed(), m.mark_lazy("sum")):
+        assert derived.blocks.keys() == m.blocks.keys() and derived.n_variables == m.n_variables
+        derived.add_variables("new", 1)
+        derived.add_rows("new_row", [(1.0, derived.blocks["new"])], lower=0.0)
+        assert "new" not in m.blocks and m.n_rows == 5 and m.n_variables == 4
+
+
 # ---- build_model ---------------------------------------------------------------------------
 
 
@@ -260,6 +412,23 @@ def test_hand_made_feasible_trajectory_satisfies_every_row_and_the_objective_is_
     trajectory = built.trajectory(x)
     np.testing.assert_allclose(trajectory.robot, hand.robot)
     np.testing.assert_allclose(trajectory.obstacles, obstacles)
+
+
+def test_vector_is_the_inverse_of_trajectory() -> None:
+    scene = make_scene()
+    built = _build(scene)
+    hand = straight_line_result(scene, through=False)
+    obstacles = hand.obstacle_array(scene).copy()
+    obstacles[0, 1:, 1] -= 0.05 * np.arange(1, scene.horizon)
+    x = _feasible_vector(built, hand.robot, hand.controls, obstacles)
+    again = built.vector(built.trajectory(x))
+    sides = built.model.blocks["bigm_side"].reshape(-1)
+    assert np.isnan(again[sides]).all()  # the encoding's variables are not in a trajectory
+    known = np.setdiff1d(np.arange(built.model.n_variables), sides)
+    np.testing.assert_allclose(again[known], x[known], atol=1e-12)
+    # from a result (obstacles by name; velocities from their states): the same vector
+    hand.obstacles = {o.name: obstacles[i] for i, o in enumerate(scene.obstacles)}
+    np.testing.assert_allclose(built.vector(hand), again, atol=1e-12, equal_nan=True)
 
 
 def test_broken_dynamics_shows_in_the_dynamics_rows() -> None:
