@@ -105,14 +105,17 @@ def test_model_is_the_base_model_with_lazy_separation_rows(base: str, eager_step
     assert _rows(model) == _rows(plain)  # the same rows, maybe in another order
     prefix = "bigm" if base == "bigm" else "tight"
     separation = model.row_groups[f"{prefix}_separation"]
-    assert separation.lazy and not model.row_groups[f"{prefix}_one_side"].lazy
-    assert model.row_lazy.sum() == separation.count == built.encoding_report.details["lazy_rows"]
-    eager = model.row_groups.get(f"{prefix}_separation_eager")
+    in_plain = plain.row_groups[f"{prefix}_separation"]
+    assert (separation.start, separation.count) == (in_plain.start, in_plain.count)  # the base's group, in place
+    assert not model.row_groups[f"{prefix}_one_side"].lazy
+    rows = slice(separation.start, separation.start + separation.count)
+    assert not model.row_lazy[: separation.start].any() and not model.row_lazy[rows.stop:].any()
+    eager = built.encoding_report.details["eager_separation_rows"]
+    assert model.row_lazy.sum() == built.encoding_report.details["lazy_rows"] == separation.count - eager
     if eager_steps == 0:
-        assert eager is None and built.encoding_report.details["eager_separation_rows"] == 0
-    else:  # obstacle A lies on the straight line: some of its rows stay eager
-        assert eager is not None and eager.count > 0 and not eager.lazy
-        assert separation.count + eager.count == plain.row_groups[f"{prefix}_separation"].count
+        assert eager == 0 and separation.lazy and model.row_lazy[rows].all()
+    else:  # obstacle A lies on the straight line: some of its rows stay eager, in place
+        assert eager > 0 and not separation.lazy
 
 
 def test_report_counts_what_it_adds() -> None:

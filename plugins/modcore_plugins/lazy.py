@@ -1,9 +1,10 @@
 """Lazy separation (``lazy``): a base encoding's model with its separation rows marked lazy.
 
-The encoding writes exactly the binaries and rows of its ``base`` (``bigm-tight``
-by default, or ``bigm``, or another registered encoding that names its plain
-separation rows ``<prefix>_separation``) and marks the separation rows
-``lazy=True`` (:meth:`modcore.model.MIQPModel.add_rows`).  The model is the
+The encoding lets its ``base`` (``bigm-tight`` by default, or ``bigm``, or
+another registered encoding that names its plain separation rows
+``<prefix>_separation``) write exactly its binaries and rows into the model,
+then flags the separation rows lazy through the model's public builder
+(:meth:`modcore.model.MIQPModel.set_lazy`).  The model is the
 base's, so every backend solves the same problem: one without lazy support
 adds all rows up front; the SCIP backend hands the lazy rows to a constraint
 handler (:mod:`modcore_plugins.scip_lazy`) that adds only those the current
@@ -25,25 +26,23 @@ re-solves was.
 step ``k``) eager when the straight start-goal line at constant speed, with
 the obstacles at their starts, overlaps obstacle ``i``'s square at a step
 ``k'`` with ``|k - k'| < e``: rows the first solution would violate anyway.
-``0`` (the default) keeps every separation row lazy.  Those rows are moved
-to a group ``<prefix>_separation_eager`` after the others; the set of rows
-is unchanged.
+``0`` (the default) keeps every separation row lazy.  Those rows stay where
+the base wrote them, in its ``<prefix>_separation`` group, not flagged lazy
+(the group's own ``lazy`` is then False; ``model.row_lazy`` says which rows
+are); the rows are exactly the base's, in the base's order.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.errors import ConfigError, ModcoreError, PluginError
-from modcore.model import MIQPModel, RowGroup
+from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
 
 SEPARATION_SUFFIX = "_separation"
 """Row groups of the base whose name ends so are the separation rows made lazy."""
-EAGER_SUFFIX = "_eager"
 
 
 def _base_class(name: str) -> type[CollisionEncoding]:
@@ -88,56 +87,22 @@ def _dilate(mask: np.ndarray, width: int) -> np.ndarray:
     return out
 
 
-class _LazyRowsView:
-    """The model as the base encoding sees it: ``add_rows`` marks its separation rows lazy.
+def separation_rows(model: MIQPModel, first_row: int) -> tuple[list[str], np.ndarray]:
+    """The plain row groups named ``*_separation`` that start at or after ``first_row``, and their rows' mask."""
+    groups = [g for g in model.row_groups.values()
+              if g.start >= first_row and g.name.endswith(SEPARATION_SUFFIX) and not g.indicator]
+    mask = model.row_mask([g.name for g in groups]) if groups else np.zeros(model.n_rows, bool)
+    return [g.name for g in groups], mask
 
-    Everything else is the model's own.  With ``eager_pair`` (a mask over the
-    model's variables: the obstacle-position variables of the pairs to keep
-    eager), separation rows touching such a variable are held back and added
-    by :meth:`flush_eager` as one eager group after the base has finished.
+
+def rows_touching(model: MIQPModel, rows: np.ndarray, variables: np.ndarray) -> np.ndarray:
+    """Mask over the rows: those of ``rows`` with a non-zero coefficient on a variable of the mask ``variables``.
+
+    ``variables`` may be shorter than the model (variables added after it are not in it).
     """
-
-    def __init__(self, model: MIQPModel, eager_var: np.ndarray | None) -> None:
-        self._model = model
-        self._eager_var = eager_var
-        self._held: list[tuple[str, list[tuple[np.ndarray, np.ndarray]], np.ndarray, np.ndarray]] = []
-        self.lazy_groups: list[str] = []
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._model, name)
-
-    def add_rows(self, name: str, terms: Any, lower: Any = -np.inf, upper: Any = np.inf, *,
-                 lazy: bool = False, indicator: Any = None) -> RowGroup:
-        if not name.endswith(SEPARATION_SUFFIX) or indicator is not None:
-            return self._model.add_rows(name, terms, lower, upper, lazy=lazy, indicator=indicator)
-        if name not in self.lazy_groups:
-            self.lazy_groups.append(name)
-        if self._eager_var is None:
-            return self._model.add_rows(name, terms, lower, upper, lazy=True)
-        terms = [(np.asarray(c, float), np.asarray(i)) for c, i in terms]
-        shape = np.broadcast_shapes(*[np.broadcast(c, i).shape for c, i in terms], np.shape(lower), np.shape(upper))
-        flat = [(np.broadcast_to(c, shape).reshape(-1), np.broadcast_to(i, shape).reshape(-1)) for c, i in terms]
-        low = np.broadcast_to(np.asarray(lower, float), shape).reshape(-1)
-        high = np.broadcast_to(np.asarray(upper, float), shape).reshape(-1)
-        eager = np.zeros(low.size, bool)
-        known = self._eager_var.size  # variables the base adds (its binaries) are never obstacle positions
-        for coef, index in flat:
-            index = index.astype(np.int64)
-            inside = index < known
-            hit = np.zeros(index.size, bool)
-            hit[inside] = self._eager_var[index[inside]]
-            eager |= (coef != 0) & hit
-        self._held.append((name + EAGER_SUFFIX, [(c[eager], i[eager]) for c, i in flat], low[eager], high[eager]))
-        keep = ~eager
-        return self._model.add_rows(name, [(c[keep], i[keep]) for c, i in flat], low[keep], high[keep], lazy=True)
-
-    def flush_eager(self) -> int:
-        """Add the held-back eager separation rows; returns how many."""
-        count = 0
-        for name, terms, low, high in self._held:
-            count += self._model.add_rows(name, terms, low, high).count
-        self._held.clear()
-        return count
+    marked = np.zeros(model.n_variables)
+    marked[: variables.size] = variables
+    return rows & (np.asarray(abs(model.A) @ marked).reshape(-1) > 0)
 
 
 class LazyEncoding(CollisionEncoding):
@@ -170,17 +135,18 @@ class LazyEncoding(CollisionEncoding):
             eager_var = np.zeros(model.n_variables, bool)
             eager_var[context.obstacle_position[pairs].reshape(-1)] = True
         rows_before = model.n_rows
-        view = _LazyRowsView(model, eager_var)
-        report = self.base.encode(view, context)  # type: ignore[arg-type]
-        eager_rows = view.flush_eager()
-        if context.n_obstacles and len(context.steps) and not view.lazy_groups and report.rows:
+        report = self.base.encode(model, context)
+        groups, separation = separation_rows(model, rows_before)
+        if context.n_obstacles and len(context.steps) and not groups and report.rows:
             raise ModcoreError(
                 f"encoding 'lazy': base {self.base.name!r} wrote no plain (non-indicator) row group named "
                 f"'*{SEPARATION_SUFFIX}', so there is nothing to make lazy; use base 'bigm-tight' or 'bigm'"
             )
-        lazy_rows = sum(model.row_groups[g].count for g in view.lazy_groups)
+        eager = rows_touching(model, separation, eager_var) if eager_var is not None else np.zeros_like(separation)
+        model.set_lazy(separation & ~eager)
         details = dict(report.details)
-        details.update({"base": self.base.name, "lazy_rows": int(lazy_rows), "eager_separation_rows": eager_rows})
+        details.update({"base": self.base.name, "lazy_rows": int((separation & ~eager).sum()),
+                        "eager_separation_rows": int(eager.sum())})
         return EncodingReport(report.binaries, model.n_rows - rows_before, details)
 
 
