@@ -1,4 +1,4 @@
-"""The CP-SAT backend and its grid (modcore_plugins.discretise): inner/outer rows, grids, offsets, polish, status."""
+"""The CP-SAT backend and its grid (modcore.discretise): inner/outer rows, grids, offsets, polish, status."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from modcore.scene import ObstacleSpec, RobotSpec
 pytest.importorskip("ortools")
 pytest.importorskip("qpsolvers")
 
-from modcore_plugins.discretise import (  # noqa: E402 - after the skips
+from modcore.discretise import (  # noqa: E402 - after the skips
     GridError,
     build_grid_map,
     integer_rows,

@@ -5,7 +5,7 @@ relaxation bound and the proof of infeasibility; ``requires_modules`` says so.
 
 The grid.  CP-SAT takes integers only, so the model is discretised
 generically -- from the neutral :class:`~modcore.model.MIQPModel`, not from
-the scene, so any encoding works (see :mod:`modcore_plugins.discretise`):
+the scene, so any encoding works (see :mod:`modcore.discretise`):
 every continuous variable is ``x = offset + grid * z`` with an integer ``z``.
 ``grid`` (default 0.05 m) seeds the classes of the collision rows (the
 positions), ``block_grids`` seeds named blocks first (default
@@ -82,11 +82,7 @@ from typing import Any
 import numpy as np
 
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
-from modcore.errors import ConfigError, ModcoreError
-from modcore.model import MIQPModel
-from modcore.plugin import hookimpl
-from modcore.polish import polish, relax_binaries
-from modcore_plugins.discretise import (
+from modcore.discretise import (
     GridError,
     GridMap,
     IntegerRow,
@@ -96,6 +92,10 @@ from modcore_plugins.discretise import (
     integer_rows,
     row_indicator,
 )
+from modcore.errors import ConfigError, ModcoreError
+from modcore.model import MIQPModel
+from modcore.plugin import hookimpl
+from modcore.polish import polish
 
 DEFAULT_GRID = 0.05
 DEFAULT_OBSTACLE_VELOCITY_GRID = 0.02
@@ -206,7 +206,7 @@ class CpsatBackend(Backend):
         }
         bound = None
         if qp_backend is not None:
-            relaxed = qp_backend.solve(relax_binaries(model), _until(options, deadline))
+            relaxed = qp_backend.solve(model.relaxed(), _until(options, deadline))
             details["relaxation_status"] = relaxed.status.value
             if relaxed.status is Status.INFEASIBLE:
                 return BackendResult(Status.INFEASIBLE, wall_seconds=time.perf_counter() - start, details=details,
@@ -546,7 +546,7 @@ class CpsatBackend(Backend):
     ) -> BackendResult:
         """No grid solution: ``infeasible`` when the *outer* grid model has none either, else ``no_solution``.
 
-        The outer model (:func:`modcore_plugins.discretise.integer_row` with
+        The outer model (:func:`modcore.discretise.integer_row` with
         ``outer=True``) holds the nearest grid point of every solution of the
         model, so when CP-SAT proves it infeasible the model is infeasible.
         """
