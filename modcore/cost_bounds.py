@@ -9,7 +9,8 @@ bound), every better solution is confined far more than by the dynamics:
   ``b = alpha_re / (1 + alpha_re (T - k))`` (the cheapest way from ``p`` to the
   goal term in ``T - k`` steps).  Their sum is ``alpha_r (a + b) |p - c|^2 +
   alpha_r (ab / (a + b)) |s - g|^2`` with ``a = 1 / j`` and ``c`` the weighted
-  mean of ``s`` and ``g``: ``p`` lies in a disk about ``c``;
+  mean of ``s`` and ``g``: ``p`` lies in a disk about ``c``
+  (:func:`modcore.encodings.path_bound`, the bound ``hull``'s cost cuts use too);
 - obstacle ``i`` displaced by ``d`` after ``j`` steps has paid at least
   ``alpha_o w_i |d|^2 / (j tau)``, and each of its velocities ``alpha_o w_i
   tau |v|^2``, out of what the robot leaves: ``J_cap`` minus the free path's
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from modcore.encodings import PathBound, path_bound
 from modcore.scene import Scene
 
 CAP_SLACK = 1e-6
@@ -50,11 +52,16 @@ class CapBounds:
         return bool((self.robot_radius >= 0).all())
 
 
+def _scene_path_bound(scene: Scene) -> PathBound:
+    """The robot's cost bound through each step ``1 .. T-1`` of ``scene`` (:func:`modcore.encodings.path_bound`)."""
+    w = scene.weights
+    return path_bound(scene.robot.start, scene.robot.goal, w.alpha_r, w.alpha_r * w.alpha_re, scene.horizon,
+                      np.arange(1, scene.horizon))
+
+
 def free_path_cost(scene: Scene) -> float:
     """The robot's cheapest cost ignoring obstacles: ``alpha_r alpha_re D^2 / (1 + alpha_re (T - 1))``."""
-    w = scene.weights
-    distance2 = float(np.sum((np.asarray(scene.robot.goal, float) - np.asarray(scene.robot.start, float)) ** 2))
-    return w.alpha_r * w.alpha_re * distance2 / (1.0 + w.alpha_re * (scene.horizon - 1))
+    return _scene_path_bound(scene).free
 
 
 def cap_bounds(scene: Scene, cap: float) -> CapBounds:
@@ -62,25 +69,16 @@ def cap_bounds(scene: Scene, cap: float) -> CapBounds:
     w, T, tau = scene.weights, scene.horizon, scene.tau
     cap = float(cap) * (1.0 + CAP_SLACK) + CAP_SLACK
     start = np.asarray(scene.robot.start, float)
-    goal = np.asarray(scene.robot.goal, float)
     n = len(scene.obstacles)
 
+    path = _scene_path_bound(scene)
     center = np.tile(start, (T, 1))
     radius = np.zeros(T)
-    if w.alpha_r > 0:
-        j = np.arange(1, T, dtype=float)  # steps from the start, for k = 2..T
-        a = 1.0 / j
-        b = w.alpha_re / (1.0 + w.alpha_re * (T - 1 - j))
-        center[1:] = (a[:, None] * start + b[:, None] * goal) / (a + b)[:, None]
-        fixed = (a * b / (a + b)) * float(np.sum((start - goal) ** 2))
-        r2 = (cap / w.alpha_r - fixed) / (a + b)
-        radius[1:] = np.where(r2 >= 0, np.sqrt(np.maximum(r2, 0.0)), -1.0)
-        robot_step = float(np.sqrt(cap / w.alpha_r))
-    else:
-        radius[1:] = np.inf
-        robot_step = np.inf
+    center[1:] = path.centre
+    radius[1:] = path.radius(cap)
+    robot_step = float(np.sqrt(cap / w.alpha_r)) if w.alpha_r > 0 else np.inf
 
-    budget = max(cap - free_path_cost(scene), 0.0) + CAP_SLACK
+    budget = max(cap - path.free, 0.0) + CAP_SLACK
     weight = np.array([o.weight for o in scene.obstacles], float) * w.alpha_o
     with np.errstate(divide="ignore"):
         per_weight = np.where(weight > 0, budget / np.where(weight > 0, weight, 1.0), np.inf)

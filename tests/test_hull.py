@@ -16,11 +16,12 @@ import pytest
 from conftest import go_around_scene
 from modcore.backend import SolveOptions
 from modcore.config import SolveConfig
+from modcore.encodings import path_bound
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.planner import Planner
 from modcore.testing.references import reference_problem
-from modcore_plugins.hull import HullEncoding, path_bound
+from modcore_plugins.hull import HullEncoding
 
 REL = 1e-4
 TIME_LIMIT = 60.0
@@ -125,7 +126,8 @@ def test_path_bound_is_below_every_path() -> None:
     view = _cost_view_of(built)
     T = built.scene.horizon
     steps = np.arange(1, T)
-    q, f, free = path_bound(view, T, steps)
+    bound = path_bound(view.robot_start, view.goal, view.path_weight, view.goal_weight, T, steps)
+    q, f, free = bound.weight, bound.centre, bound.free
     rng = np.random.default_rng(3)
     for _ in range(200):
         path = np.cumsum(rng.normal(scale=0.5, size=(T, 2)), axis=0)
@@ -214,7 +216,7 @@ def test_capped_hull_with_passages_keeps_the_optimum(name: str) -> None:
 
 def test_passages_found_and_raise_the_capped_root_bound() -> None:
     """corridor_small capped near J*: every obstacle must be passed; the passage cuts lift the root bound."""
-    from modcore_plugins.bigm_tight import side_reach  # noqa: F401 - the windows come from the same boxes
+    from modcore.encodings import side_reach  # noqa: F401 - the windows come from the same boxes
 
     reference = reference_problem("corridor_small")
     cap = reference.objective * 1.01

@@ -24,12 +24,10 @@ import math
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encodings import SIDES, add_one_side_rows, add_side_rows, side_reach
 from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-
-SIDES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))
-"""(axis, sign) of the four sides: right, left, above, below the obstacle."""
 
 
 def derived_big_m(model: MIQPModel, context: CollisionContext) -> float:
@@ -81,22 +79,11 @@ class BigMEncoding(CollisionEncoding):
         big_m = self.options["big_m"]
         if big_m is None:
             big_m = derived_big_m(model, context)
-        xi = model.add_variables("bigm_side", (n, len(steps), 4), binary=True)
-        robot = context.robot_position[steps]  # (S, 2)
-        obstacle = context.obstacle_position[:, steps]  # (n, S, 2)
-        separation = np.broadcast_to(context.separation[:, None], (n, len(steps)))
+        xi = model.add_variables("bigm_side", (n, len(steps), len(SIDES)), binary=True)
         rows_before = model.n_rows
-        for j, (axis, sign) in enumerate(SIDES):
-            model.add_rows(
-                "bigm_separation",
-                [
-                    (sign, np.broadcast_to(robot[None, :, axis], (n, len(steps)))),
-                    (-sign, obstacle[:, :, axis]),
-                    (big_m, xi[:, :, j]),
-                ],
-                lower=separation,
-            )
-        model.add_rows("bigm_one_side", [(1.0, xi[:, :, j]) for j in range(4)], upper=3.0)
+        j, i, s = (index.reshape(-1) for index in np.indices((len(SIDES), n, len(steps))))  # side by side
+        add_side_rows(model, "bigm_separation", context, side_reach(model, context), (i, s, j), xi[i, s, j], big_m)
+        add_one_side_rows(model, "bigm_one_side", xi)
         return EncodingReport(int(xi.size), model.n_rows - rows_before, {"M": big_m})
 
 

@@ -50,11 +50,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from modcore.encoding import CollisionContext, CollisionEncoding, CostView, EncodingReport
+from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encodings import (
+    SIDE_AXIS,
+    SIDE_SIGN,
+    TOLERANCE,
+    PathBound,
+    SideReach,
+    add_one_side_rows,
+    add_tight_big_m,
+    path_bound,
+    side_distance,
+    side_reach,
+)
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-from modcore_plugins.bigm_tight import SIDES, SideReach, add_side_rows, side_reach
 
 PAIRS = ("colliding", "all")
 TANGENT_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
@@ -81,27 +92,6 @@ def add_tangents(model: MIQPModel, name: str, copy: np.ndarray, cost: np.ndarray
         t = fraction * gap
         model.add_rows(name, [(1.0, cost), (-2.0 * t * direction[:, 0], copy[:, 0]),
                               (-2.0 * t * direction[:, 1], copy[:, 1]), (t * t, scale)], lower=0.0)
-
-
-def path_bound(costs: CostView, horizon: int, step: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """``(q_k, f_k, J_free)``: robot cost ``>= J_free + q_k |p_k - f_k|^2`` at step ``k`` (0-based, >= 1).
-
-    The path from the start to ``p_k`` in ``k`` steps costs at least
-    ``|p_k - p_0|^2 / k``; from ``p_k`` on, ``T - 1 - k`` steps and the goal
-    term at least ``b |p_k - goal|^2`` with ``b = beta / (1 + beta (T-1-k))``,
-    ``beta = goal_weight / path_weight``.  Their sum is a quadratic in ``p_k``.
-    """
-    step = np.asarray(step, float)
-    a = 1.0 / step
-    if costs.path_weight <= 0:
-        return np.zeros_like(step), np.broadcast_to(costs.robot_start, step.shape + (2,)).copy(), 0.0
-    beta = costs.goal_weight / costs.path_weight
-    b = beta / (1.0 + beta * (horizon - 1 - step))
-    q = costs.path_weight * (a + b)
-    f = (a[:, None] * costs.robot_start + b[:, None] * costs.goal) / (a + b)[:, None]
-    gap = costs.goal - costs.robot_start
-    free = costs.path_weight * (a * b / (a + b)) * float(gap @ gap)  # the same for every k
-    return q, f, float(free[0]) if free.size else 0.0
 
 
 class HullEncoding(CollisionEncoding):
@@ -135,21 +125,19 @@ class HullEncoding(CollisionEncoding):
         reach = side_reach(model, context)
         T = context.scene.horizon
         steps = reach.steps
-        q, f, free = path_bound(costs, T, np.maximum(steps, 1))
+        path = path_bound(costs.robot_start, costs.goal, costs.path_weight, costs.goal_weight, T, np.maximum(steps, 1))
         # g_j = R - n_j . (f_k - o_0) for every obstacle, step and side.
-        offset = f[None, :, :] - costs.obstacle_start[:, None, :]  # (n, S, 2)
-        normal_offset = np.stack([offset[..., 0], -offset[..., 0], offset[..., 1], -offset[..., 1]], axis=-1)
-        g = reach.separation - normal_offset
+        g = reach.separation - side_distance(path.centre[None, :, :] - costs.obstacle_start[:, None, :])
         choices = reach.written & (reach.written_count[..., None] > 1)
         hull_pairs = choices.any(axis=2) & (steps[None, :] >= 1)
         if self.options["pairs"] == "colliding":
             hull_pairs &= np.all(g > 0, axis=2)
         rows_before = model.n_rows
-        tight = add_side_rows(model, context, reach, "hull_tight", only=~hull_pairs)
+        tight = add_tight_big_m(model, context, reach, "hull_tight", only=~hull_pairs)
         cones = self.options["cones"]
-        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, (q, f, free), g, cones)
+        binaries, side_binary = add_hull_rows(model, context, reach, hull_pairs, path, g, cones)
         jumps = add_no_jump_rows(model, context, reach, side_binary) if self.options["no_jump"] else 0
-        passages = add_passage_cuts(model, context, reach, (q, f, free), g, cones) if self.options["passage"] else 0
+        passages = add_passage_cuts(model, context, reach, path, g, cones) if self.options["passage"] else 0
         return EncodingReport(
             tight.binaries + binaries,
             model.n_rows - rows_before,
@@ -159,7 +147,7 @@ class HullEncoding(CollisionEncoding):
                 "no_jump_rows": jumps,
                 "passages": passages,
                 "cone_rows": sum(len(r.epigraph) for r in model.cone_rows),
-                "free_path_bound": free,
+                "free_path_bound": path.free,
             },
         )
 
@@ -172,7 +160,7 @@ def add_side_copies(
     entries: tuple[np.ndarray, np.ndarray, np.ndarray],
     scale: np.ndarray,
     group: np.ndarray,
-    path: tuple[np.ndarray, np.ndarray, float],
+    path: PathBound,
     gaps: np.ndarray,
     cones: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -189,7 +177,7 @@ def add_side_copies(
     """
     costs = context.costs
     assert costs is not None and costs.displacement_weight is not None
-    q, f, free = path
+    q, f, free = path.weight, path.centre, path.free
     ei, es, ej = entries
     count = ei.size
     lb, ub = model.lb, model.ub
@@ -204,8 +192,7 @@ def add_side_copies(
     rho = model.add_variables(f"{prefix}_robot_cost", count, 0.0, np.sum(np.maximum(d_lo**2, d_hi**2), axis=1))
     sigma = model.add_variables(f"{prefix}_obstacle_cost", count, 0.0, e_reach)
 
-    axis = np.array([a for a, _ in SIDES])[ej]
-    sign = np.array([g for _, g in SIDES])[ej]
+    axis, sign = SIDE_AXIS[ej], SIDE_SIGN[ej]
     rows = np.arange(count)
     gap = gaps[ei, es, ej]
     model.add_rows(f"{prefix}_separation", [(sign, d[rows, axis]), (-sign, e[rows, axis]), (-gap, scale)], lower=0.0)
@@ -266,7 +253,7 @@ def add_hull_rows(
     context: CollisionContext,
     reach: SideReach,
     pairs: np.ndarray,
-    path: tuple[np.ndarray, np.ndarray, float],
+    path: PathBound,
     gaps: np.ndarray,
     cones: bool = True,
 ) -> tuple[int, np.ndarray]:
@@ -290,10 +277,10 @@ def add_hull_rows(
     slot = np.full((pi.size, 4), -1, np.int64)
     slot[ep, ej] = np.arange(ep.size)
     present, pick = (slot >= 0).astype(float), np.maximum(slot, 0)
-    model.add_rows("hull_one_side", [(present[:, j], z[pick[:, j]]) for j in range(4)], 1.0, 1.0)
+    add_one_side_rows(model, "hull_one_side", side_binary[pi, ps], relaxes=False, exactly_one=True)
     robot = context.robot_position[reach.steps[ps]]
     obstacle = context.obstacle_position[pi, reach.steps[ps]]
-    centre, rest = path[1][ps], costs.obstacle_start[pi]
+    centre, rest = path.centre[ps], costs.obstacle_start[pi]
     for axis in (0, 1):
         model.add_rows(f"hull_robot_sum_{'xy'[axis]}", [(1.0, robot[:, axis])]
                        + [(-present[:, j], d[pick[:, j], axis]) for j in range(4)], centre[:, axis], centre[:, axis])
@@ -323,7 +310,7 @@ def add_no_jump_rows(model: MIQPModel, context: CollisionContext, reach: SideRea
         return 0
     total = 0
     for a, b in OPPOSITE:
-        axis = SIDES[a][0]
+        axis = SIDE_AXIS[a]
         first = side_binary[:, consecutive, a]
         second = side_binary[:, consecutive + 1, b]
         i, s = np.nonzero((first >= 0) & (second >= 0) & blocked[:, axis, None])
@@ -339,7 +326,7 @@ def _jump_blocked(context: CollisionContext) -> np.ndarray | None:
     if costs is None or costs.robot_step_bound is None or costs.obstacle_step_bound is None:
         return None
     reach_per_axis = costs.robot_step_bound[None, :] + costs.obstacle_step_bound
-    return reach_per_axis < 2.0 * context.separation[:, None] - 1e-9
+    return reach_per_axis < 2.0 * context.separation[:, None] - TOLERANCE
 
 
 PASSAGES = ((0, 1, 0, (2, 3)), (0, 0, 1, (2, 3)), (1, 3, 2, (0, 1)), (1, 2, 3, (0, 1)))
@@ -362,7 +349,7 @@ def passage_windows(context: CollisionContext, reach: SideReach) -> list[tuple[i
     blocked = _jump_blocked(context)
     if blocked is None:
         return []
-    can = reach.s_max >= reach.separation - 1e-9  # (n, S, 4)
+    can = reach.can_hold  # (n, S, 4)
     steps = reach.steps
     windows = []
     for i in range(context.n_obstacles):
@@ -382,7 +369,7 @@ def passage_windows(context: CollisionContext, reach: SideReach) -> list[tuple[i
 
 
 def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideReach,
-                     path: tuple[np.ndarray, np.ndarray, float], gaps: np.ndarray, cones: bool = True) -> int:
+                     path: PathBound, gaps: np.ndarray, cones: bool = True) -> int:
     """Cost cuts for every passage window (:func:`passage_windows`); returns how many windows got them.
 
     The robot is beside obstacle ``i`` at some step ``k`` of the window, on
@@ -399,12 +386,13 @@ def add_passage_cuts(model: MIQPModel, context: CollisionContext, reach: SideRea
     costs = context.costs
     assert costs is not None
     windows = passage_windows(context, reach)
+    can = reach.can_hold
     entries = []  # (obstacle, position in steps, side)
     owner = []
     for w, (i, first, last, beside) in enumerate(windows):
         for s in range(first, last + 1):
             for j in beside:
-                if reach.s_max[i, s, j] >= reach.separation[i, s, j] - 1e-9 and reach.steps[s] >= 1:
+                if can[i, s, j] and reach.steps[s] >= 1:
                     entries.append((i, s, j))
                     owner.append(w)
     if not entries:

@@ -15,7 +15,7 @@ linearisation.  The feasible set is the disjunction
 ``max(|dx|, |dy|) >= R`` exactly as in ``bigm``, so the optimum is the same.
 
 Pairs and sides the model's per-step reachable boxes rule out are removed
-first (:func:`modcore_plugins.bigm_tight.side_reach`): a pair with a side
+first (:func:`modcore.encodings.side_reach`): a pair with a side
 that always holds gets nothing; a side that can never hold is dropped; a
 pair with one possible side gets that side as a plain row without a binary;
 a pair where no side can hold keeps all four (the model is then infeasible,
@@ -31,9 +31,9 @@ from __future__ import annotations
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encodings import add_one_side_rows, add_side_rows, side_reach
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-from modcore_plugins.bigm_tight import SIDES, side_reach
 
 
 class IndicatorEncoding(CollisionEncoding):
@@ -47,49 +47,27 @@ class IndicatorEncoding(CollisionEncoding):
         if context.n_obstacles == 0 or len(context.steps) == 0:
             return EncodingReport(0, 0, {"pairs": 0})
         reach = side_reach(model, context)
-        needs = reach.pair_needs_encoding  # (n, S)
         keep = reach.written  # (n, S, 4)
         count = reach.written_count
         switched = keep & (count[..., None] > 1)  # sides with their own binary
         plain = keep & (count[..., None] == 1)  # the only possible side of a pair: a plain row
         rows_before = model.n_rows
 
-        i_z, s_z, j_z = np.nonzero(switched)
-        z = model.add_variables("indicator_side", len(i_z), binary=True)
-        robot = context.robot_position[reach.steps]
-        obstacle = context.obstacle_position[:, reach.steps]
-        axis_of = np.array([a for a, _ in SIDES])
-        sign_of = np.array([g for _, g in SIDES])
-
-        def side_terms(i: np.ndarray, s: np.ndarray, j: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-            axis, sign = axis_of[j], sign_of[j]
-            return [(sign, robot[s, axis]), (-sign, obstacle[i, s, axis])]
-
-        model.add_rows(
-            "indicator_separation",
-            side_terms(i_z, s_z, j_z),
-            lower=reach.separation[i_z, s_z, j_z],
-            indicator=(z, 1.0),
-        )
-        i_p, s_p, j_p = np.nonzero(plain)
-        model.add_rows("indicator_only_side", side_terms(i_p, s_p, j_p), lower=reach.separation[i_p, s_p, j_p])
+        switched_sides = np.nonzero(switched)
+        z = model.add_variables("indicator_side", len(switched_sides[0]), binary=True)
+        add_side_rows(model, "indicator_separation", context, reach, switched_sides, indicator=z)
+        add_side_rows(model, "indicator_only_side", context, reach, np.nonzero(plain))
 
         # At least one side on: sum of the pair's z >= 1.
         z_of = np.full(keep.shape, -1, dtype=np.int64)
-        z_of[i_z, s_z, j_z] = z
-        pairs_i, pairs_s = np.nonzero(count > 1)
-        sides = z_of[pairs_i, pairs_s]  # (P, 4), -1 where no binary
-        model.add_rows(
-            "indicator_one_side",
-            [((sides[:, j] >= 0).astype(float), np.maximum(sides[:, j], 0)) for j in range(4)],
-            lower=1.0,
-        )
+        z_of[switched_sides] = z
+        add_one_side_rows(model, "indicator_one_side", z_of[np.nonzero(count > 1)], relaxes=False)
         return EncodingReport(
             int(z.size),
             model.n_rows - rows_before,
             {
                 **reach.pair_counts(),
-                "indicator_rows": int(len(i_z)),
+                "indicator_rows": int(z.size),
             },
         )
 

@@ -17,7 +17,7 @@ relaxed by at least ``M_j``.  So the model is the disjunction
 ``max(|dx|, |dy|) >= R`` as in ``bigm`` (the optimum is the same), with half
 the binaries and no "at most three relaxed" row.
 
-M per row (as ``bigm-tight``, :func:`modcore_plugins.bigm_tight.side_reach`):
+M per row (as ``bigm-tight``, :func:`modcore.encodings.side_reach`):
 on the model's per-step reachable boxes ``s_j`` ranges over
 ``[s_min, s_max]``, and a mismatch of 1 must free the row, so
 ``M_j = R - s_min`` (a mismatch of 2 gives ``2 M_j``, more than enough).
@@ -43,9 +43,9 @@ from __future__ import annotations
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encodings import add_side_rows, side_reach
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-from modcore_plugins.bigm_tight import SIDES, side_reach
 
 DONT_CARE = -1
 """A code bit that a side's row does not read."""
@@ -123,15 +123,7 @@ class Log2Encoding(CollisionEncoding):
         code = CODES[count[i_all, s_all], rank[i_all, s_all, j_all]]  # (N, 2)
         big_m = np.where(bits[i_all, s_all] > 0, reach.big_m[i_all, s_all, j_all], 0.0)
         bit_terms, shift = code_rows(big_m, code, bit_index[i_all, s_all])
-        axis = np.array([a for a, _ in SIDES])[j_all]
-        sign = np.array([g for _, g in SIDES])[j_all]
-        robot = context.robot_position[reach.steps]
-        obstacle = context.obstacle_position[:, reach.steps]
-        model.add_rows(
-            "log2_separation",
-            [(sign, robot[s_all, axis]), (-sign, obstacle[i_all, s_all, axis]), *bit_terms],
-            lower=reach.separation[i_all, s_all, j_all] - shift,
-        )
+        add_side_rows(model, "log2_separation", context, reach, (i_all, s_all, j_all), terms=bit_terms, offset=shift)
         return EncodingReport(
             n_bits,
             model.n_rows - rows_before,

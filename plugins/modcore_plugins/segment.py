@@ -39,7 +39,7 @@ boxes ``s_j(k)`` ranges over ``[s_min(k), s_max(k)]``, and
 
 Steps that need separation (``context.steps``) but have no neighbouring
 step in it are separated pointwise, by the tight big-M rows of
-``bigm-tight``.
+``bigm-tight`` (:func:`modcore.encodings.add_tight_big_m`).
 """
 
 from __future__ import annotations
@@ -47,9 +47,9 @@ from __future__ import annotations
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encodings import add_one_side_rows, add_side_rows, add_tight_big_m, side_reach
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-from modcore_plugins.bigm_tight import SIDES, TOLERANCE, SideReach, add_side_rows, side_reach
 
 
 def transitions(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -67,16 +67,6 @@ def transitions(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return start, end, isolated
 
 
-def segment_keep(start: SideReach, end: SideReach) -> tuple[np.ndarray, np.ndarray]:
-    """``(needs, keep)``: transitions that need encoding ``(n, K)`` and the sides written for them ``(n, K, 4)``."""
-    safe = start.always & end.always  # the side holds along the whole step
-    needs = ~safe.any(axis=2)
-    can = (start.s_max >= start.separation - TOLERANCE) & (end.s_max >= end.separation - TOLERANCE)
-    hopeless = ~can.any(axis=2, keepdims=True)
-    keep = (can | hopeless) & needs[..., None]
-    return needs, keep
-
-
 class SegmentEncoding(CollisionEncoding):
     """Segment-safe separation: the same side at both ends of every step, tight M per row."""
 
@@ -90,46 +80,22 @@ class SegmentEncoding(CollisionEncoding):
         k_start, k_end, isolated = transitions(context.steps)
         rows_before = model.n_rows
         start, end = side_reach(model, context, k_start), side_reach(model, context, k_end)
-        needs, keep = segment_keep(start, end)
-        count = keep.sum(axis=2)
+        joint = start.both(end)  # the side must hold at both ends
+        keep, count = joint.written, joint.written_count
         with_binary = keep & (count[..., None] > 1)
-        i_b, t_b, j_b = np.nonzero(with_binary)
-        xi = model.add_variables("segment_side", len(i_b), binary=True)
+        xi = model.add_variables("segment_side", int(with_binary.sum()), binary=True)
         binary_of = np.full(keep.shape, -1, dtype=np.int64)
-        binary_of[i_b, t_b, j_b] = xi
-
-        robot, obstacle = context.robot_position, context.obstacle_position
-        axis_of = np.array([a for a, _ in SIDES])
-        sign_of = np.array([g for _, g in SIDES])
-        for reach, steps in ((start, k_start), (end, k_end)):
-            write = keep & ~reach.always  # a side that always holds at this end needs no row there
-            i, t, j = np.nonzero(write)
-            binary = binary_of[i, t, j]
-            m = np.where(binary >= 0, reach.big_m[i, t, j], 0.0)
-            axis, sign = axis_of[j], sign_of[j]
-            model.add_rows(
-                "segment_separation",
-                [(sign, robot[steps[t], axis]), (-sign, obstacle[i, steps[t], axis]), (m, np.maximum(binary, 0))],
-                lower=reach.separation[i, t, j],
-            )
-        pairs_i, pairs_t = np.nonzero(count > 1)
-        sides = binary_of[pairs_i, pairs_t]  # (P, 4), -1 where no binary
-        model.add_rows(
-            "segment_one_side",
-            [((sides[:, j] >= 0).astype(float), np.maximum(sides[:, j], 0)) for j in range(4)],
-            upper=count[pairs_i, pairs_t] - 1.0,
-        )
+        binary_of[np.nonzero(with_binary)] = xi
+        for reach in (start, end):
+            write = np.nonzero(keep & ~reach.always)  # a side that always holds at this end needs no row there
+            add_side_rows(model, "segment_separation", context, reach, write, binary_of[write])
+        add_one_side_rows(model, "segment_one_side", binary_of[np.nonzero(count > 1)])
         binaries = int(xi.size)
-        details: dict[str, object] = {
-            "transitions": int(needs.size),
-            "transitions_encoded": int(needs.sum()),
-            "transitions_never_close": int(needs.size - needs.sum()),
-            "sides_dropped": int((needs[..., None] & ~keep).sum()),
-            "M_max": float(max(start.big_m[keep].max(), end.big_m[keep].max())) if keep.any() else 0.0,
-            "isolated_steps": int(len(isolated)),
-        }
+        details: dict[str, object] = {key.replace("pairs", "transitions"): v for key, v in joint.pair_counts().items()}
+        details["M_max"] = float(max(start.big_m[keep].max(), end.big_m[keep].max())) if keep.any() else 0.0
+        details["isolated_steps"] = int(len(isolated))
         if len(isolated):
-            point = add_side_rows(model, context, side_reach(model, context, isolated), "segment_point")
+            point = add_tight_big_m(model, context, side_reach(model, context, isolated), "segment_point")
             binaries += point.binaries
         return EncodingReport(binaries, model.n_rows - rows_before, details)
 

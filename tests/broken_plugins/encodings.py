@@ -12,9 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encodings import SIDES, SideReach, add_tight_big_m, side_reach
 from modcore.model import MIQPModel
-from modcore_plugins.bigm import SIDES, derived_big_m
-from modcore_plugins.bigm_tight import SideReach, TightBigMEncoding, add_side_rows, side_reach
+from modcore_plugins.bigm import derived_big_m
+from modcore_plugins.bigm_tight import TightBigMEncoding
 from modcore_plugins.segment import SegmentEncoding
 
 
@@ -292,7 +293,7 @@ class TightMFromStartEncoding(TightBigMEncoding):
         s_min = np.stack([d_min[..., 0], -d_max[..., 0], d_min[..., 1], -d_max[..., 1]], axis=-1)
         s_max = np.stack([d_max[..., 0], -d_min[..., 0], d_max[..., 1], -d_min[..., 1]], axis=-1)
         start_reach = SideReach(s_min, s_max, reach.separation, reach.steps)
-        return add_side_rows(model, context, start_reach, "tight")
+        return add_tight_big_m(model, context, start_reach, "tight")
 
 
 # ---- wrong steps ------------------------------------------------------------------

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
+from modcore.encodings import side_reach
 from modcore.formulation import build_model
 from modcore.plugin import default_registry
 from modcore.testing import reference_problem
 from modcore_tight_bigm import TightBigMEncoding
-from modcore_tight_bigm.encoding import side_ranges
 
 
 def _build(name, encoding):
@@ -40,8 +40,8 @@ def test_pairs_that_never_meet_get_nothing():
     assert details["pairs"] == details["pairs_never_colliding"] + details["pairs_one_side"] + details["pairs_disjunctive"]
 
 
-def test_side_ranges_hold_every_feasible_point():
-    """The ranges come from the model's bounds, so the start (a feasible state) lies inside them."""
+def test_side_reach_holds_every_feasible_point():
+    """The reach boxes come from the model's bounds, so the start (a feasible state) lies inside them."""
     built = _build("corridor_small", TightBigMEncoding())
     scene = built.scene
     from modcore.encoding import CollisionContext
@@ -50,7 +50,8 @@ def test_side_ranges_hold_every_feasible_point():
     robot = model.blocks["robot_state"][:, :2]
     obstacles = model.blocks["obstacle_state"][:, :, :2]
     context = CollisionContext(scene, robot, obstacles, np.full(3, 0.45), np.arange(scene.horizon))
-    dmin, dmax = side_ranges(model, context)
+    reach = side_reach(model, context)
+    dmin, dmax = reach.s_min, reach.s_max
     start = np.array(scene.robot.start) - np.array([o.position for o in scene.obstacles])  # (n, 2)
     d0 = np.stack([start[:, 0], -start[:, 0], start[:, 1], -start[:, 1]], axis=-1)
     assert np.all(dmin[:, 0] <= d0 + 1e-12) and np.all(d0 <= dmax[:, 0] + 1e-12)
