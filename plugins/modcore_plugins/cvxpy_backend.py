@@ -39,6 +39,7 @@ from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, 
 from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
+from modcore.solver_support import ipopt_option_file, scip_verdict
 
 
 @dataclass(frozen=True)
@@ -58,13 +59,8 @@ class SolverProfile:
 
 
 def _scip_defaults() -> dict[str, Any]:
-    from modcore_plugins.scip import _ipopt_option_file
-
-    return {"scip_params": {"nlpi/ipopt/optfile": _ipopt_option_file()}}
-
-
-_SCIP_LIMITS = {"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit", "gaplimit", "sollimit",
-                "bestsollimit", "memlimit", "userinterrupt", "restartlimit"}
+    """SCIP's Ipopt workaround, as the scip backend passes it (:func:`modcore.solver_support.ipopt_option_file`)."""
+    return {"scip_params": {"nlpi/ipopt/optfile": ipopt_option_file()}}
 
 
 def _scip_native(extra: Any) -> tuple[str | None, str, float | None, float | None]:
@@ -72,7 +68,7 @@ def _scip_native(extra: Any) -> tuple[str | None, str, float | None, float | Non
         return None, "", None, None
     raw = str(extra["scip_status"])
     model = extra.get("model")
-    verdict = {"optimal": "optimal", "infeasible": "infeasible"}.get(raw, "limit" if raw in _SCIP_LIMITS else None)
+    verdict = scip_verdict(raw)
     primal = bound = None
     if model is not None:
         try:

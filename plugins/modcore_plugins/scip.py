@@ -7,15 +7,15 @@ non-diagonal remainder of ``P`` gets one epigraph of its own.
 
 Ipopt (SCIP's NLP heuristic) was seen to corrupt the heap inside MUMPS on
 some scenes here; an Ipopt option file with ``mumps_pivot_order 0`` passed as
-``nlpi/ipopt/optfile`` avoided it, and is written by default.
+``nlpi/ipopt/optfile`` avoided it, and is written by default.  That file and
+SCIP's status names are shared with the cvxpy backend's SCIP route in
+:mod:`modcore.solver_support`.
 """
 
 from __future__ import annotations
 
 import math
-import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,23 +24,7 @@ from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, 
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-
-IPOPT_OPTIONS = "mumps_pivot_order 0\n"
-
-_STATUS = {
-    "optimal": Status.OPTIMAL,
-    "infeasible": Status.INFEASIBLE,
-}
-_STOPPED = {"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit", "gaplimit", "sollimit",
-            "bestsollimit", "memlimit", "userinterrupt", "restartlimit", "primallimit", "duallimit"}
-
-
-def _ipopt_option_file() -> str:
-    """Path of an Ipopt option file holding the MUMPS workaround (written once)."""
-    path = Path(tempfile.gettempdir()) / "modcore-ipopt.opt"
-    if not path.exists() or path.read_text() != IPOPT_OPTIONS:
-        path.write_text(IPOPT_OPTIONS)
-    return str(path)
+from modcore.solver_support import ipopt_option_file, scip_verdict
 
 
 def _bound(value: float) -> float | None:
@@ -121,7 +105,7 @@ class ScipBackend(Backend):
     # ---- building ------------------------------------------------------------------
     def _set_parameters(self, scip: Any, options: SolveOptions, start: float) -> None:
         if self.options["ipopt_workaround"]:
-            scip.setParam("nlpi/ipopt/optfile", _ipopt_option_file())
+            scip.setParam("nlpi/ipopt/optfile", ipopt_option_file())
         if options.mip_gap is not None:
             scip.setParam("limits/gap", options.mip_gap)
         if options.seed is not None:
@@ -328,9 +312,12 @@ class ScipBackend(Backend):
         if n_solutions > 0:
             x, objective = self._best_solution(scip, model, variables)
         bound = float(scip.getDualbound())
-        if raw in _STATUS:
-            status = _STATUS[raw]
-        elif raw in _STOPPED:
+        verdict = scip_verdict(raw)
+        if verdict == "optimal":
+            status = Status.OPTIMAL
+        elif verdict == "infeasible":
+            status = Status.INFEASIBLE
+        elif verdict == "limit":
             status = Status.FEASIBLE if n_solutions else Status.NO_SOLUTION
         else:
             status = Status.ERROR

@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 import numpy as np
 import pyscipopt
@@ -67,6 +67,8 @@ FEASIBILITY_TOLERANCE = 1e-6
 """Relative violation above which a lazy row counts as violated (SCIP's default feasibility tolerance)."""
 INTEGRALITY_TOLERANCE = 1e-6
 """A binary within this of the value that relaxes a row is not set again by the repair."""
+
+T = TypeVar("T")
 
 HANDLER_NAME = "modcore_lazy"
 HEURISTIC_NAME = "modcore_lazy_repair"
@@ -110,6 +112,8 @@ class LazyStatistics:
     cutoffs: int = 0
     candidates_repaired: int = 0
     candidates_stored: int = 0
+    candidates_unread: int = 0
+    """Refused candidates SCIP would not give the values of (e.g. solutions of the original space)."""
     seconds: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
@@ -297,22 +301,37 @@ class LazyRowHandler(pyscipopt.Conshdlr):
         return {"result": SCIP_RESULT.CONSADDED}
 
     def _keep_candidate(self, solution: Any, values: np.ndarray, violated: np.ndarray) -> None:
-        """Remember a refused candidate whose repair is feasible and better than the incumbent."""
+        """Remember a refused candidate whose repair is feasible and better than the incumbent.
+
+        Only SCIP's reads of the candidate are guarded: SCIP refuses them for
+        some solutions (one of the original space, with no transformed
+        values), and such a candidate is skipped and counted
+        (``candidates_unread``).  The repair itself is not guarded: a bug in
+        it surfaces (as a failed solve) instead of silently losing repairs.
+        """
         scip = self.model
         if scip.getStage() != SCIP_STAGE.SOLVING:
             return
-        objective = scip.getSolObjVal(solution, original=False)
+        objective = _read_from_scip(lambda: scip.getSolObjVal(solution, original=False))
+        if objective is None:
+            self.stats.candidates_unread += 1
+            return
         if objective >= scip.getUpperbound() or (self.pending is not None and objective >= self.pending.objective):
             return
         repaired, _ = self.repair(values, violated)
         if repaired is None:
             return
         active = scip.getVars(transformed=True)
+        active_values = _read_from_scip(
+            lambda: np.fromiter((scip.getSolVal(solution, v) for v in active), float, len(active)))
+        if active_values is None:
+            self.stats.candidates_unread += 1
+            return
         self.pending = _Candidate(
             objective,
             scip.getNRuns(),
             active,
-            np.fromiter((scip.getSolVal(solution, v) for v in active), float, len(active)),
+            active_values,
             [(int(k), float(repaired[k])) for k in np.flatnonzero(repaired != values)],
         )
         self.stats.candidates_repaired += 1
@@ -346,10 +365,7 @@ class LazyRowHandler(pyscipopt.Conshdlr):
         if violated.size:
             self.stats.checks_rejected += 1
             result = SCIP_RESULT.INFEASIBLE
-            try:
-                self._keep_candidate(solution, values, violated)
-            except Exception:  # noqa: BLE001 -- e.g. a solution of the original space: no repair
-                pass
+            self._keep_candidate(solution, values, violated)
         self.stats.seconds += time.perf_counter() - start
         return {"result": result}
 
@@ -416,6 +432,19 @@ class RepairHeuristic(pyscipopt.Heur):
             return {"result": SCIP_RESULT.DIDNOTRUN}
         found = self.handler._timed(self.handler.submit_pending, self)
         return {"result": SCIP_RESULT.FOUNDSOL if found else SCIP_RESULT.DIDNOTFIND}
+
+
+def _read_from_scip(read: Callable[[], T]) -> T | None:
+    """``read()``, or None when SCIP refuses it for this solution.
+
+    pyscipopt reports SCIP's refusals as plain ``Exception`` (a SCIP return
+    code) or ``Warning`` (a stage check), so nothing narrower can be caught;
+    ``read`` must hold SCIP calls only, never modcore's own code.
+    """
+    try:
+        return read()
+    except Exception:  # noqa: BLE001 -- see the docstring: only SCIP's calls are inside
+        return None
 
 
 def _on_columns(matrix: sp.csr_matrix, local: np.ndarray, n: int) -> sp.csr_matrix:
