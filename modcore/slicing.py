@@ -39,6 +39,8 @@ class WindowSolver(Protocol):
     ) -> Result:
         """Solve ``scene`` unsliced with the configured backend and encoding; verified.
 
+        ``time_limit``: seconds for this solve; None: the planner's overall
+        limit (:attr:`time_limit`), which may itself be None (no limit).
         ``objective_cap``: the cost of a known solution (e.g. ``warm_start``'s);
         the model is cut to what can do at least as well (see
         :mod:`modcore.cost_bounds`).  ``stop_at_objective``: a hint to stop
@@ -63,6 +65,18 @@ class SlicingStrategy(Configurable, abc.ABC):
     description: ClassVar[str] = ""
     requires_modules: ClassVar[tuple[str, ...]] = ()
     needs_warm_start: ClassVar[bool] = False
+    exact: ClassVar[bool] = False
+    """What ``m`` means, and so what the conformance suite checks.
+
+    False (a *sliced* strategy, e.g. ``uniform``, ``receding``): for ``m > 1``
+    the answer is the kept parts of ``m`` windows joined; ``slicing["lengths"]``
+    lists their ``m`` kept transition counts (summing to ``T - 1``) and
+    ``extra["slices"]`` holds one record per window (see :func:`solve_in_windows`);
+    ``m = 1`` is one window, the exact solve (``check_joins_m_windows``,
+    ``check_slice_records``).  True (an *exact* strategy, e.g. ``warmstart``):
+    ``m`` only tunes how it gets there (the slices of an incumbent pass); given
+    the time, the answer is the optimum ``J*`` for every ``m``
+    (``check_exact_for_every_m``)."""
     epsilon_bounded: ClassVar[bool] = True
     """True: the strategy keeps the paper's observed bound ``epsilon = (J^s - J*) / J* < m``
     (section "Horizon Slicing": ``delta_max < J*``), which the conformance suite checks on
@@ -152,8 +166,17 @@ def solve_in_windows(
     Each window starts where the kept part of the previous one ended and has
     the goal(-tracking) term on its last position; the kept parts must cover
     the ``T - 1`` transitions.  The joined result is ``feasible`` (never
-    ``optimal``); ``extra["slices"]`` describes every window, with its share of
-    the full objective (tracking terms excluded).
+    ``optimal``), ``slicing["lengths"]`` the kept transitions of each window.
+
+    ``extra["slices"]`` has one record per window solved, in order (the
+    contract of a sliced strategy; ``modcore solve`` prints them):
+    ``transitions`` (kept), ``window`` (solved), ``status``, ``solve_seconds``,
+    ``J_window`` and ``mip_gap`` of the window's own solve, and, when the
+    joined result has a solution, ``J``, ``J_r``, ``J_o``: the slice's share
+    of the full objective (:func:`slice_costs`; tracking terms excluded).
+    When a window finds none, the result has no arrays, is ``error`` if that
+    window ended ``error`` and ``no_solution`` otherwise, its message names
+    the window (``window k of m``), and the records end with that window's.
     """
     if sum(kept for _, kept, _ in windows) != scene.horizon - 1:
         raise ValueError("the kept parts of the windows must cover the T - 1 transitions")

@@ -28,6 +28,7 @@ from broken_plugins.encodings import (
     StaleBigMEncoding,
     StricterInfeasibleEncoding,
 )
+from broken_plugins import slicings
 from broken_plugins.slicings import (
     AlwaysSlicesSlicing,
     DropsStepSlicing,
@@ -179,8 +180,11 @@ def test_the_base_of_the_broken_slicings_passes_every_check() -> None:
     assert {o.name for o in report.outcomes} >= {"check_windows_continue", "check_windows_keep_the_scene",
                                                  "check_epsilon_within_bound", "check_shares_time_limit"}
     assert "3 windows given 1, 1, 1 s" in report.outcome("check_shares_time_limit").message
-    receding = _outcomes(RecedingLoop, "check_windows_continue")["check_windows_continue"]
-    assert receding[0] == "pass" and "free_path m=10: 9 windows" in receding[1]
+    assert "corridor_small m=2 window 2 error: error" in report.outcome("check_reports_no_solution").message
+    receding = _outcomes(RecedingLoop, "check_windows_continue", "check_joins_m_windows")
+    assert receding["check_windows_continue"][0] == "pass" and "free_path m=10: 10 windows" in receding[
+        "check_windows_continue"][1]
+    assert "corridor_small m=2: kept [6, 5] of [11, 5]" in receding["check_joins_m_windows"][1]
 
 
 def test_obstacles_that_lose_their_displacements_pass_the_verifier_but_not_continuity() -> None:
@@ -195,10 +199,10 @@ def test_obstacles_that_lose_their_displacements_pass_the_verifier_but_not_conti
 
 
 @pytest.mark.parametrize("mutant, seen", [
-    (StartsAtSolvedEndSlicing, "starts at step 8 (window 1's step 8 (its last state, the end of the solved window))"),
-    (StartsOneStepEarlySlicing, "kept parts only up to step 4 (window 1 from step 0); no window starts at step 4: "
-                                "window 2 starts at step 3"),
-    (StartsOneStepLateSlicing, "window 2 (8 states) starts at step 5"),
+    (StartsAtSolvedEndSlicing, "starts at step 11 (window 1's step 11 (its last state, the end of the solved window))"),
+    (StartsOneStepEarlySlicing, "kept parts only up to step 6 (window 1 from step 0); no window starts at step 6: "
+                                "window 2 starts at step 5"),
+    (StartsOneStepLateSlicing, "window 2 (6 states) starts at step 7"),
     (RestartsFromWindowStartSlicing, "no window starts at step 6: window 2 starts at the scene's start (step 0)"),
 ])
 def test_a_window_started_in_the_wrong_place_is_named(mutant: type, seen: str) -> None:
@@ -291,3 +295,76 @@ def test_expected_failure_with_a_reason_is_not_a_failure() -> None:
         check_plugin(StepMismatchDynamics, expected_failed_checks={"check_step_matches_matrices": " "})
     with pytest.raises(ValueError, match="unknown checks"):
         check_plugin(StepMismatchDynamics, expected_failed_checks={"check_nothing": "why"})
+
+
+# ---- issue 12, round 2: m windows or J*, records, no solution, what the result says, no limit -------
+
+def test_sliced_and_exact_strategies_get_their_own_checks() -> None:
+    """``exact`` decides: m windows joined and their records, or J* for every m."""
+    sliced = {c.name for c in checks_for("uniform")}
+    exact = {c.name for c in checks_for("warmstart")}
+    assert {"check_joins_m_windows", "check_slice_records"} <= sliced and "check_exact_for_every_m" not in sliced
+    assert "check_exact_for_every_m" in exact and not exact & {"check_joins_m_windows", "check_slice_records"}
+    assert {"check_reports_no_solution", "check_result_describes_the_solve"} <= sliced & exact
+
+
+def test_receding_makes_m_windows_each_keeping_its_slice() -> None:
+    """The derived schedule: m windows, kept parts the uniform split, each looking one slice ahead."""
+    from modcore.slicing import split_transitions
+    from modcore_plugins.receding import RecedingHorizon, sliced_schedule
+
+    assert sliced_schedule(11, 2) == [(11, 6), (5, 5)]
+    assert sliced_schedule(11, 3) == [(8, 4), (7, 4), (3, 3)]
+    for transitions in (5, 11, 39):
+        for m in range(1, transitions + 1):
+            schedule = RecedingHorizon().schedule(transitions, m)
+            assert [kept for _, kept in schedule] == split_transitions(transitions, m)
+            assert all(kept <= solved for solved, kept in schedule) and schedule[-1][0] == schedule[-1][1]
+    assert RecedingHorizon(window=4, commit=2).schedule(11, 1) == [(4, 2)] * 4 + [(3, 3)]  # the options fix it
+
+
+def test_one_window_for_m_2_fails_only_the_m_windows_checks() -> None:
+    """The first run's gap: a short scene solved whole passes every epsilon and window check, not m windows."""
+    mutant = slicings.SolvesSmallScenesWholeSlicing
+    out = _outcomes(mutant, "check_joins_m_windows", "check_windows_continue", "check_epsilon_within_bound",
+                    "check_not_below_optimum")
+    result, message = out["check_joins_m_windows"]
+    assert result == "fail" and "corridor_small, m = 2: the result has no list slicing['lengths'] (1 window solved, " \
+        "of 12 states)" in message and "declares exact = True" in message
+    assert all(out[name][0] == "pass" for name in out if name != "check_joins_m_windows"), out
+
+
+@pytest.mark.parametrize("mutant, check, says", [
+    (slicings.CeilRecedingSlicing, "check_joins_m_windows", "no list slicing['lengths'] (1 window solved"),
+    (slicings.RecordsWindowObjectiveSlicing, "check_slice_records",
+     "extra['slices'][0] (kept part 1, window 1) J = 14.5"),
+    (slicings.RecordsSolvedTransitionsSlicing, "check_slice_records",
+     "transitions = 11, but the window's kept part has 6"),
+    (slicings.UniformDeclaredExactSlicing, "check_exact_for_every_m", "J* = 3.229302731 (epsilon = +0.6013"),
+    (slicings.ErrorAsNoSolutionSlicing, "check_reports_no_solution",
+     "(window 2 made to end error): reported no_solution, not error"),
+    (slicings.AssumesSolutionSlicing, "check_reports_no_solution",
+     "infeasible_walled_goal, m = 2: the strategy raised TypeError"),
+    (slicings.HoldsLastStateSlicing, "check_reports_no_solution", "returned robot, controls, obstacles"),
+    (slicings.CountsWindowsFromZeroSlicing, "check_reports_no_solution",
+     "does not name the window that found none, window 1"),
+    (slicings.ForgetsRobotModelSlicing, "check_result_describes_the_solve", "robot_model = None, not the scene's"),
+    (slicings.DividesNoLimitSlicing, "check_shares_time_limit", "(with no time limit: solver.time_limit is None)"),
+    (slicings.ReprovesOneSliceSlicing, "check_shares_time_limit",
+     "corridor_small, m = 1: window 2 of 2 was given time_limit = 2 s"),
+    (slicings.OneSliceThroughLoopSlicing, "check_one_slice_equals_unsliced",
+     "one_obstacle, m = 1: reported feasible (J = 1.2038815), the unsliced solve optimal"),
+], ids=lambda v: v.name if isinstance(v, type) else None)
+def test_round_2_slicing_mutant_fails_its_check_naming_the_cause(mutant: type, check: str, says: str) -> None:
+    result, message = _outcomes(mutant, check)[check]
+    assert result == "fail" and says in message, message
+
+
+def test_a_window_made_to_fail_ends_error_without_arrays() -> None:
+    """The recorder's injected error: the window's result is error with no arrays, and uniform reports it."""
+    subject = as_subject("uniform")
+    run = checks_slicing.run_sliced(subject, "corridor_small", 2, fail_window=2)
+    assert len(run.windows) == 2 and run.windows[0].robot is not None and run.windows[1].status.value == "error"
+    assert run.windows[1].robot is None and run.result.status.value == "error" and run.result.robot is None
+    assert run.result.message.startswith("window 2 of 2 ended error: injected by the conformance suite")
+    assert [r["status"] for r in run.result.extra["slices"]] == [run.windows[0].status.value, "error"]

@@ -19,6 +19,15 @@ its first step in the scene's horizon; and the returned trajectory must be
 made of windows' kept parts: it follows one window from its first step up to
 the step where the next window starts, and so on to the end.  A strategy that
 joins windows and an exact one (one window of the whole scene) both fit.
+
+What ``m`` means depends on what the strategy declares
+(:attr:`~modcore.slicing.SlicingStrategy.exact`): a *sliced* strategy joins
+``m`` windows for ``m > 1`` (:func:`check_joins_m_windows`) and records each
+(:func:`check_slice_records`); an *exact* one returns ``J*`` for every ``m``
+(:func:`check_exact_for_every_m`).  Every strategy must report a scene with no
+solution as such (:func:`check_reports_no_solution`; the recorder can also make
+one window end ``error``, as a crash or a rejected solution would) and say
+truthfully what it solved (:func:`check_result_describes_the_solve`).
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -38,6 +48,7 @@ from modcore.planner import Planner
 from modcore.plugin import PluginRegistry
 from modcore.result import Result
 from modcore.scene import AXES, Scene, Weights
+from modcore.slicing import slice_costs
 from modcore.testing.harness import (
     REFERENCE_BACKEND,
     REFERENCE_ENCODING,
@@ -72,8 +83,25 @@ WINDOW_CASES = tuple(dict.fromkeys(SLICED_CASES + OPTIMUM_CASES))
 """Every sliced case above: their windows are checked, and their epsilon bounded (the solves are shared)."""
 EXACT_CASES = ("one_obstacle", "corridor_small")
 """Problems solved with ``m = 1`` and unsliced."""
-TIME_LIMIT_CASE = ("corridor_small", 3, 3.0)
-"""(problem, m, overall limit in seconds) of :func:`check_shares_time_limit`."""
+TIME_LIMIT_CASES = (("corridor_small", 3, 3.0), ("corridor_small", 1, 2.0))
+"""(problem, m, overall limit in seconds) of :func:`check_shares_time_limit` (padded windows)."""
+NO_LIMIT_CASE = ("one_obstacle", 2)
+"""(problem, m) solved with no time limit at all (``solver.time_limit is None``)."""
+NO_SOLUTION_CASES = (("infeasible_walled_goal", 1), ("infeasible_walled_goal", 2))
+"""(problem, m) with no solution: the scene has none, and with ``m = 2`` neither has its first window."""
+ERROR_CASE = ("corridor_small", 2, 2)
+"""(problem, m, window): the recorder makes that window end ``error`` (sliced strategies only)."""
+NO_SOLUTION_STATUSES = (Status.NO_SOLUTION, Status.INFEASIBLE)
+"""What a strategy may report for a scene that has no solution (``error`` says something broke)."""
+INJECTED_ERROR = ("injected by the conformance suite: this window ended error, as when the backend fails or "
+                  "the verifier rejects its solution")
+"""The message of a window made to end ``error``."""
+RECORD_KEYS = ("transitions", "window", "status", "solve_seconds", "J_window", "mip_gap")
+"""Keys of every ``extra["slices"]`` record of a sliced strategy."""
+SHARE_KEYS = ("J", "J_r", "J_o")
+"""Keys a record has, too, when the joined result has a solution: the slice's share (``slice_costs``)."""
+SHARE_TOLERANCE = 1e-6
+"""Relative slack of a record's ``J``, ``J_r``, ``J_o`` against the suite's ``slice_costs``."""
 
 
 def limit_slack(limit: float) -> float:
@@ -81,19 +109,21 @@ def limit_slack(limit: float) -> float:
     return 0.1 * limit + 0.5
 
 
+def is_exact(subject: Subject) -> bool:
+    """True when the strategy declares itself exact (``J*`` for every ``m``), not sliced."""
+    return bool(getattr(subject.cls, "exact", False))
+
+
 def slicing_checks(subject: Subject) -> list[Check]:
-    """The checks of a slicing strategy (the epsilon bound only if it declares ``epsilon_bounded``)."""
-    checks = [
-        make_check(check_one_slice_equals_unsliced, "slicing"),
-        make_check(check_joined_trajectory_verified, "slicing"),
-        make_check(check_windows_continue, "slicing"),
-        make_check(check_windows_keep_the_scene, "slicing"),
-        make_check(check_not_below_optimum, "slicing"),
-    ]
+    """The checks of a slicing strategy: by what it declares (``exact``; the epsilon bound if ``epsilon_bounded``)."""
+    functions = [check_one_slice_equals_unsliced, check_joined_trajectory_verified, check_windows_continue,
+                 check_windows_keep_the_scene]
+    functions += [check_exact_for_every_m] if is_exact(subject) else [check_joins_m_windows, check_slice_records]
+    functions.append(check_not_below_optimum)
     if getattr(subject.cls, "epsilon_bounded", True):
-        checks.append(make_check(check_epsilon_within_bound, "slicing"))
-    checks.append(make_check(check_shares_time_limit, "slicing"))
-    return checks
+        functions.append(check_epsilon_within_bound)
+    functions += [check_reports_no_solution, check_result_describes_the_solve, check_shares_time_limit]
+    return [make_check(f, "slicing") for f in functions]
 
 
 # ---- the recording window solver --------------------------------------------------
@@ -120,6 +150,11 @@ class WindowCall:
     status: Status
     robot: np.ndarray | None
     obstacles: dict[str, np.ndarray] | None
+    solve_seconds: float | None = None
+    objective: float | None = None
+    mip_gap: float | None = None
+    backend: str | None = None
+    encoding: str | None = None
 
 
 class RecordingPlanner(Planner):
@@ -129,11 +164,16 @@ class RecordingPlanner(Planner):
     time limit (sleeping, not computing): the strategy then meets the case in
     which each window needs all the time it is given, whatever this machine's
     speed.  Padding stops at the first window given more than was left.
+    With ``fail_window = k`` the ``k``-th window (from 1) ends ``error``, its
+    arrays dropped (:data:`INJECTED_ERROR`), as when the backend fails or the
+    verifier rejects a window's solution.
     """
 
-    def __init__(self, config: SolveConfig, registry: PluginRegistry, pad: bool = False) -> None:
+    def __init__(self, config: SolveConfig, registry: PluginRegistry, pad: bool = False,
+                 fail_window: int | None = None) -> None:
         super().__init__(config, registry)
         self.pad = pad
+        self.fail_window = fail_window
         self.windows: list[WindowCall] = []
         self.returned: Trajectories | None = None
         self._began = time.perf_counter()
@@ -156,6 +196,9 @@ class RecordingPlanner(Planner):
         began = time.perf_counter() - self._began
         left = None if overall is None else overall - began
         result = super().solve_window(scene, *args, **kwargs)
+        if self.fail_window == len(self.windows) + 1:
+            result = dataclasses.replace(result, status=Status.ERROR, message=INJECTED_ERROR, verification={})
+            result.drop_solution()
         seconds = time.perf_counter() - self._began - began
         if self.pad and effective is not None and left is not None:
             if effective > left + limit_slack(overall):  # type: ignore[arg-type]
@@ -165,7 +208,8 @@ class RecordingPlanner(Planner):
                 seconds = time.perf_counter() - self._began - began
         robot, obstacles = _copy_arrays(result)
         self.windows.append(WindowCall(scene, given, effective, arguments, began, seconds, left, result.status,
-                                       robot, obstacles))
+                                       robot, obstacles, result.solve_seconds, result.objective, result.mip_gap,
+                                       result.backend, result.encoding))
         return result
 
 
@@ -215,26 +259,30 @@ class SlicedRun:
         return f"{self.scene.name}, m = {self.slices}"
 
 
-def planner_for(subject: Subject, slices: int, time_limit: float = TIME_LIMIT, pad: bool = False) -> RecordingPlanner:
+def planner_for(subject: Subject, slices: int, time_limit: float | None = TIME_LIMIT, pad: bool = False,
+                fail_window: int | None = None) -> RecordingPlanner:
     """A recording planner running the strategy under test with SCIP and big-M."""
     reference_plugin("backend", REFERENCE_BACKEND)  # skips when SCIP is missing
     config = SolveConfig(backend=REFERENCE_BACKEND, encoding=REFERENCE_ENCODING, slicing=subject.name,
                          slices=slices, time_limit=time_limit, slicing_options=dict(subject.options))
-    return RecordingPlanner(config, registry_with(subject), pad=pad)
+    return RecordingPlanner(config, registry_with(subject), pad=pad, fail_window=fail_window)
 
 
-def run_sliced(subject: Subject, problem: str, slices: int) -> SlicedRun:
-    """Solve reference ``problem`` with ``slices`` slices, recording the windows."""
+def run_sliced(subject: Subject, problem: str, slices: int, time_limit: float | None = TIME_LIMIT,
+               fail_window: int | None = None) -> SlicedRun:
+    """Solve reference ``problem`` with ``slices`` slices, recording the windows (window ``fail_window`` fails)."""
     scene = reference_problem(problem).scene
-    planner = planner_for(subject, slices)
+    planner = planner_for(subject, slices, time_limit, fail_window=fail_window)
     start = time.perf_counter()
     result = planner.solve(scene)
     return SlicedRun(scene, slices, result, list(planner.windows), time.perf_counter() - start, planner.returned)
 
 
-def sliced(subject: Subject, problem: str, slices: int) -> SlicedRun:
+def sliced(subject: Subject, problem: str, slices: int, time_limit: float | None = TIME_LIMIT,
+           fail_window: int | None = None) -> SlicedRun:
     """The (cached) sliced solve of reference ``problem`` with ``slices`` slices."""
-    return cached((subject.key(), "sliced", problem, slices), lambda: run_sliced(subject, problem, slices))
+    return cached((subject.key(), "sliced", problem, slices, time_limit, fail_window),
+                  lambda: run_sliced(subject, problem, slices, time_limit, fail_window))
 
 
 def unsliced(problem: str) -> Result:
@@ -245,12 +293,14 @@ def unsliced(problem: str) -> Result:
     return cached(("slicing", "unsliced", problem), lambda: Planner(config).solve_window(scene))
 
 
-def _attempt(subject: Subject, problem: str, slices: int) -> SlicedRun | str:
+def _attempt(subject: Subject, problem: str, slices: int, time_limit: float | None = TIME_LIMIT,
+             fail_window: int | None = None) -> SlicedRun | str:
     """The sliced run, or a one-line description of the exception the strategy raised."""
     try:
-        return sliced(subject, problem, slices)
+        return sliced(subject, problem, slices, time_limit, fail_window)
     except Exception as exc:  # noqa: BLE001 - a crash of the strategy fails this case, the others still run
-        return f"{problem}, m = {slices}: the strategy raised {type(exc).__name__}: {exc}"
+        where = "" if fail_window is None else f" (window {fail_window} made to end error)"
+        return f"{problem}, m = {slices}{where}: the strategy raised {type(exc).__name__}: {exc}"
 
 
 def _describe(result: Result) -> str:
@@ -274,7 +324,10 @@ def _whole_window(run: SlicedRun) -> bool:
 
 
 def check_one_slice_equals_unsliced(subject: Subject, problems: tuple[str, ...] = EXACT_CASES) -> str:
-    """With ``m = 1`` it solves the whole horizon as one window and returns its optimum (= the unsliced solve, ``J*``)."""
+    """With ``m = 1`` it solves the whole horizon as one window and returns its optimum (= the unsliced solve, ``J*``).
+
+    The status too is the unsliced solve's (``optimal``: SCIP proves these in seconds).
+    """
     failures, notes = [], []
     for problem in problems:
         ref = reference_problem(problem)
@@ -294,12 +347,16 @@ def check_one_slice_equals_unsliced(subject: Subject, problems: tuple[str, ...] 
                             f"{ref.objective:.8g}); m = 1 is the exact, unsliced solve: one "
                             "solver.solve_window(scene) of the whole horizon")
             continue
-        for label, target in (("the unsliced solve", unsliced(problem).objective), ("J*", ref.objective)):
+        exact = unsliced(problem)
+        for label, target in (("the unsliced solve", exact.objective), ("J*", ref.objective)):
             if target is not None and relative_error(one.objective, target) > OPTIMUM_TOLERANCE:
                 failures.append(f"{problem}, m = 1: J = {one.objective:.10g} differs from {label} {target:.10g}; "
                                 "with m = 1 a strategy must solve the whole horizon as one window")
-        proven = "" if one.status is Status.OPTIMAL else f" (reported {one.status.value}, though exact)"
-        notes.append(f"{problem} J = {one.objective:.8g}{proven}")
+        if one.status is not exact.status:
+            failures.append(f"{problem}, m = 1: reported {one.status.value} (J = {one.objective:.8g}), the unsliced "
+                            f"solve {exact.status.value}; m = 1 is the unsliced solve and says what it says: return "
+                            "solver.solve_window(scene)'s result (a loop over one window reports a join, feasible)")
+        notes.append(f"{problem} J = {one.objective:.8g} {one.status.value}")
     assert not failures, "; ".join(failures)
     assert notes, "no m = 1 case was checked"
     return "; ".join(notes)
@@ -655,6 +712,215 @@ def check_windows_keep_the_scene(subject: Subject, cases: tuple[tuple[str, int],
     return f"{count} windows of {len(cases)} cases keep the scene"
 
 
+# ---- m windows and their records (sliced strategies); J* for every m (exact ones) ----------
+
+def _lengths_problem(lengths: Any, m: int, transitions: int) -> str | None:
+    """None when ``lengths`` is ``m`` positive integers summing to ``transitions``; else what is wrong."""
+    if not isinstance(lengths, (list, tuple)):
+        return ("has no list slicing['lengths']" if lengths is None
+                else f"has slicing['lengths'] = {lengths!r}, not a list")
+    if not all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in lengths):
+        return f"has slicing['lengths'] = {list(lengths)}, not positive whole numbers of transitions"
+    if len(lengths) != m or sum(lengths) != transitions:
+        return (f"has slicing['lengths'] = {list(lengths)}: {len(lengths)} kept parts covering {sum(lengths)} "
+                f"transitions, not m = {m} covering T - 1 = {transitions}")
+    return None
+
+
+def _pieces(run: SlicedRun, windows: _Windows, lengths: list[int]) -> tuple[list[int], str | None]:
+    """For kept part ``i`` (``lengths[i]`` transitions from step ``b_i``), the window it follows; or why none.
+
+    The window must start at step ``b_i`` (as :func:`_analyse` places it) and
+    have the returned trajectory's states from ``b_i`` to ``b_{i+1}``; the last
+    such window is taken.
+    """
+    assert run.returned is not None
+    joined = _states(run.returned[0], run.returned[1], run.scene)
+    found: list[int] = []
+    begin = 0
+    for i, length in enumerate(lengths):
+        candidates = []
+        for k, states in enumerate(windows.trajectories):
+            if (states is None or begin not in windows.offsets[k] or joined is None
+                    or states[0].shape[0] < length + 1 or joined[0].shape[0] < begin + length + 1):
+                continue
+            if all(_close(_at(joined, begin + step), _at(states, step)) for step in range(length + 1)):
+                candidates.append(k)
+        if not candidates:
+            starting = [k + 1 for k, offsets in enumerate(windows.offsets) if begin in offsets]
+            seen = ("no window starts there" if not starting else
+                    f"window{'s' if len(starting) > 1 else ''} {', '.join(map(str, starting))} start"
+                    f"{'' if len(starting) > 1 else 's'} there but the returned trajectory leaves "
+                    f"{'them' if len(starting) > 1 else 'it'} before step {begin + length}")
+            return found, (f"kept part {i + 1} of {len(lengths)} (steps {begin} to {begin + length}, by "
+                           f"slicing['lengths'] = {lengths}) is no window's: {seen}; {len(run.windows)} window"
+                           f"{'' if len(run.windows) == 1 else 's'} solved")
+        found.append(candidates[-1])
+        begin += length
+    return found, None
+
+
+def _joined_parts(run: SlicedRun) -> tuple[list[int], list[int]]:
+    """``slicing["lengths"]`` and the window each kept part follows; AssertionError naming what is wrong."""
+    lengths = run.result.slicing.get("lengths")
+    transitions = run.scene.horizon - 1
+    problem = _lengths_problem(lengths, run.slices, transitions)
+    hint = ("a sliced strategy (exact = False) makes m windows for m > 1 and reports their kept transitions in "
+            "slicing['lengths'], m entries summing to T - 1 (a strategy that solves the whole horizon whatever m "
+            "declares exact = True, and must then return J*)")
+    assert problem is None, (f"{run.label}: the result {problem} ({len(run.windows)} window"
+                             f"{'' if len(run.windows) == 1 else 's'} solved, of "
+                             f"{', '.join(str(w.scene.horizon) for w in run.windows) or 'no'} states); {hint}")
+    assert run.returned is not None, (f"{run.label}: the strategy returned no trajectory ({_describe(run.result)}); "
+                                      "every window of this small problem has a solution")
+    pieces, failure = _pieces(run, _analyse(run), list(lengths))  # type: ignore[arg-type]
+    assert failure is None, f"{run.label}: {failure}; {hint}, each kept part a window's first steps"
+    return list(lengths), pieces  # type: ignore[arg-type]
+
+
+def check_joins_m_windows(subject: Subject, cases: tuple[tuple[str, int], ...] = WINDOW_CASES) -> str:
+    """For ``m > 1`` the answer is ``m`` windows' kept parts joined, as ``slicing["lengths"]`` says (if not ``exact``).
+
+    ``slicing["lengths"]`` has ``m`` positive entries summing to ``T - 1``,
+    and kept part ``i`` is the first ``lengths[i]`` transitions of a window
+    that starts where part ``i - 1`` ended.  Stops at the first case that fails.
+    """
+    notes = []
+    for problem, m in cases:
+        run = _attempt(subject, problem, m)
+        assert not isinstance(run, str), run
+        lengths, pieces = _joined_parts(run)
+        solved = [run.windows[k].scene.horizon - 1 for k in pieces]
+        notes.append(f"{problem} m={m}: kept {lengths}" + ("" if solved == lengths else f" of {solved}"))
+    assert notes, "no sliced case was checked"
+    return "; ".join(notes)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _agrees(value: Any, expected: float | None, rel: float = 1e-9) -> bool:
+    """``value`` equals ``expected`` (a number, to ``rel``; or both None)."""
+    if expected is None or value is None:
+        return value is None and expected is None
+    return _number(value) and math.isclose(float(value), float(expected), rel_tol=rel, abs_tol=1e-9)
+
+
+def _record_problems(record: Any, window: WindowCall, kept: int | None) -> list[str]:
+    """What is wrong with one ``extra["slices"]`` record of ``window`` (``kept``: its kept transitions, if known)."""
+    if not isinstance(record, dict):
+        return [f"is {type(record).__name__}, not a dict"]
+    missing = [k for k in RECORD_KEYS if k not in record]
+    if missing:
+        return [f"lacks {', '.join(missing)} (has {', '.join(map(str, record)) or 'nothing'})"]
+    problems = []
+    solved = window.scene.horizon - 1
+    if kept is not None and record["transitions"] != kept:
+        problems.append(f"transitions = {record['transitions']!r}, but the window's kept part has {kept}")
+    elif kept is None and not (isinstance(record["transitions"], int) and 0 < record["transitions"] <= solved):
+        problems.append(f"transitions = {record['transitions']!r}, not the kept part of a window of {solved}")
+    if record["window"] != solved:
+        problems.append(f"window = {record['window']!r}, but the window solved {solved} transitions")
+    if record["status"] != window.status.value:
+        problems.append(f"status = {record['status']!r}, but the window ended {window.status.value}")
+    seconds = record["solve_seconds"]
+    if not (_number(seconds) and (window.solve_seconds or 0.0) - 1e-6 <= seconds <= window.seconds + 0.1):
+        problems.append(f"solve_seconds = {seconds!r}, but the window's solve took {window.solve_seconds!r} s "
+                        f"({window.seconds:.3g} s with building)")
+    if not _agrees(record["J_window"], window.objective):
+        problems.append(f"J_window = {record['J_window']!r}, but the window's objective is {window.objective!r}")
+    if not _agrees(record["mip_gap"], window.mip_gap):
+        problems.append(f"mip_gap = {record['mip_gap']!r}, but the window's is {window.mip_gap!r}")
+    return problems
+
+
+def _records(run: SlicedRun) -> list[Any]:
+    records = run.result.extra.get("slices") if isinstance(run.result.extra, dict) else None
+    assert isinstance(records, list), (f"{run.label}: extra['slices'] is {records!r}, not a list of one record per "
+                                       "window (modcore solve prints them); " + RECORDS_RULE)
+    return records
+
+
+RECORDS_RULE = ("a sliced strategy records every window in extra['slices'] (as modcore.slicing.solve_in_windows "
+                "does): transitions (kept), window (solved), status, solve_seconds, J_window and mip_gap of the "
+                "window's solve, and, with a solution, J, J_r, J_o, the slice's share of the full objective "
+                "(modcore.slicing.slice_costs)")
+
+
+def check_slice_records(subject: Subject, cases: tuple[tuple[str, int], ...] = WINDOW_CASES,
+                        failing: tuple[tuple[str, int], ...] = NO_SOLUTION_CASES[1:],
+                        error_case: tuple[str, int, int] = ERROR_CASE) -> str:
+    """``extra["slices"]`` records each window: kept and solved steps, its solve, its share of ``J`` (if not ``exact``).
+
+    With a solution: one record per kept part, in order, agreeing with the
+    window it follows and with the suite's ``slice_costs``; with none: one per
+    window solved, the last the window that found none.  Stops at the first
+    case that fails.
+    """
+    count = 0
+    for problem, m in cases:
+        run = _attempt(subject, problem, m)
+        assert not isinstance(run, str), run
+        lengths, pieces = _joined_parts(run)
+        records = _records(run)
+        assert len(records) == len(lengths), (f"{run.label}: extra['slices'] has {len(records)} records for "
+                                              f"{len(lengths)} kept parts; {RECORDS_RULE}")
+        assert run.result.has_solution, f"{run.label}: {_describe(run.result)}; every window here has a solution"
+        dynamics = reference_plugin("dynamics", run.scene.robot.model)
+        shares = slice_costs(run.scene, run.result, lengths, dynamics)
+        for i, (record, k, share) in enumerate(zip(records, pieces, shares)):
+            problems = _record_problems(record, run.windows[k], lengths[i])
+            if not problems:
+                for key, value in zip(SHARE_KEYS, (share.objective, share.J_r, share.J_o)):
+                    if not _agrees(record.get(key), value, SHARE_TOLERANCE):
+                        problems.append(f"{key} = {record.get(key)!r}, but the slice's share of the joined "
+                                        f"trajectory's {key} is {value:.8g}")
+            assert not problems, (f"{run.label}: extra['slices'][{i}] (kept part {i + 1}, window {k + 1}) "
+                                  + "; ".join(problems) + f"; {RECORDS_RULE}")
+            count += 1
+    for problem, m, fail in [(p, n, None) for p, n in failing] + [error_case]:
+        run = _attempt(subject, problem, m, fail_window=fail)
+        assert not isinstance(run, str), run
+        label = run.label + ("" if fail is None else f" (window {fail} made to end error)")
+        records = _records(run)
+        assert len(records) == len(run.windows), (f"{label}: {_describe(run.result)}, with {len(records)} records in "
+                                                  f"extra['slices'] for {len(run.windows)} windows solved; with no "
+                                                  f"solution the records end with the window that found none; "
+                                                  f"{RECORDS_RULE}")
+        for i, (record, window) in enumerate(zip(records, run.windows)):
+            problems = _record_problems(record, window, None)
+            assert not problems, f"{label}: extra['slices'][{i}] " + "; ".join(problems) + f"; {RECORDS_RULE}"
+            count += 1
+    assert count, "no record was checked"
+    return f"{count} records of {len(cases) + len(failing) + 1} cases agree with their windows"
+
+
+def check_exact_for_every_m(subject: Subject, cases: tuple[tuple[str, int], ...] = WINDOW_CASES) -> str:
+    """An ``exact`` strategy returns the optimum ``J*`` (to 1e-4) for every ``m``: ``m`` only tunes how.
+
+    Stops at the first case that fails.
+    """
+    notes = []
+    for problem, m in cases:
+        ref = reference_problem(problem)
+        run = _attempt(subject, problem, m)
+        assert not isinstance(run, str), run
+        result = run.result
+        assert result.objective is not None and ref.objective is not None, (
+            f"{run.label}: {_describe(result)}; an exact strategy (exact = True) returns J* = {ref.objective:.10g} "
+            "for every m, and this small problem is proven in seconds")
+        error = relative_error(float(result.objective), ref.objective)
+        assert error <= OPTIMUM_TOLERANCE, (
+            f"{run.label}: J = {result.objective:.10g}, but J* = {ref.objective:.10g} (epsilon = "
+            f"{(result.objective - ref.objective) / ref.objective:+.4g}, {_describe(result)}); the strategy declares "
+            "exact = True, which promises J* for every m (m tunes only the incumbent pass); a strategy that returns "
+            "m windows joined is sliced: declare exact = False")
+        notes.append(f"{problem} m={m}: J* {result.status.value}")
+    assert notes, "no case was compared with J*"
+    return "; ".join(notes)
+
+
 # ---- epsilon and the time limit --------------------------------------------------------
 
 def check_epsilon_within_bound(subject: Subject, cases: tuple[tuple[str, int], ...] = WINDOW_CASES) -> str:
@@ -687,15 +953,123 @@ def check_epsilon_within_bound(subject: Subject, cases: tuple[tuple[str, int], .
     return "; ".join(notes)
 
 
-def check_shares_time_limit(subject: Subject, case: tuple[str, int, float] = TIME_LIMIT_CASE) -> str:
-    """With an overall limit, no window gets more than is left of it, and the solve ends within it.
+# ---- no solution, and what the result says ----------------------------------------------
 
-    Each window is padded to its whole limit (:class:`RecordingPlanner`), so
-    the strategy is seen as on a problem whose every window needs all the
-    time it gets; a window given no limit gets the overall one (the planner's
-    default), so one solve could use it all.
+def _failed_window(run: SlicedRun) -> int | None:
+    """The number (from 1) of the first window without a solution, if any."""
+    return next((i + 1 for i, w in enumerate(run.windows) if w.robot is None), None)
+
+
+def _no_solution_problems(run: SlicedRun, expected: tuple[Status, ...], sliced: bool) -> list[str]:
+    """What is wrong with a run that must end without a solution in one of ``expected``."""
+    result, problems = run.result, []
+    if result.status not in expected:
+        status = getattr(result.status, "value", result.status)
+        if result.status in (Status.OPTIMAL, Status.FEASIBLE):
+            why = "a plan was made up"
+        elif Status.ERROR in expected:
+            why = ("a window ended error: report error (something broke), not no_solution (stopped with none "
+                   "found), so that the user looks for the fault")
+        else:
+            why = "error says something broke, but nothing did: the scene has no solution to find"
+        problems.append(f"reported {status}, not {' or '.join(s.value for s in expected)} ({why})")
+    arrays = [n for n in ("robot", "controls", "obstacles") if getattr(result, n) is not None]
+    if arrays:
+        problems.append(f"returned {', '.join(arrays)} (a partial or made-up plan): with no solution the arrays are "
+                        "absent (spec section 3)")
+    message = result.message
+    failed = _failed_window(run)
+    if not isinstance(message, str) or not message.strip():
+        problems.append(f"gave no message (message = {message!r}): say which window found none and how it ended")
+    elif sliced and run.slices > 1 and failed is not None and not re.search(rf"\bwindow {failed}\b", message):
+        problems.append(f"its message {message!r} does not name the window that found none, window {failed} "
+                        f"(as 'window {failed} of ...', counted from 1)")
+    return problems
+
+
+def check_reports_no_solution(subject: Subject, cases: tuple[tuple[str, int], ...] = NO_SOLUTION_CASES,
+                              error_case: tuple[str, int, int] = ERROR_CASE) -> str:
+    """A window without a solution gives a result without one: ``no_solution``/``infeasible`` (``error`` if it failed).
+
+    On a scene with no solution (its first window has none): ``no_solution``
+    or ``infeasible``, no arrays, a message (naming the window, for a sliced
+    strategy with ``m > 1``).  A sliced strategy whose window 2 ends ``error``
+    (made so by the recorder): ``error``, no arrays, a message naming window 2.
+    Never a crash, never a made-up plan.
     """
-    problem, m, limit = case
+    notes, failures = [], []
+    runs = [(problem, m, None, NO_SOLUTION_STATUSES) for problem, m in cases]
+    if not is_exact(subject):
+        runs.append((error_case[0], error_case[1], error_case[2], (Status.ERROR,)))
+    for problem, m, fail, expected in runs:
+        run = _attempt(subject, problem, m, fail_window=fail)
+        if isinstance(run, str):
+            failures.append(f"{run}; a window without a solution must give a result without one, not a crash")
+            continue
+        label = run.label + ("" if fail is None else f" (window {fail} made to end error)")
+        assert run.windows, f"{label}: the strategy solved no window (it must solve through solver.solve_window)"
+        problems = _no_solution_problems(run, expected, not is_exact(subject))
+        if problems:
+            failures.append(f"{label}: " + "; ".join(problems))
+            continue
+        notes.append(f"{problem} m={m}{'' if fail is None else f' window {fail} error'}: {run.result.status.value}")
+    assert not failures, "; ".join(failures)
+    assert notes, "no case without a solution was checked"
+    return "; ".join(notes)
+
+
+def _description_problems(subject: Subject, run: SlicedRun) -> list[str]:
+    """What the result says wrongly of the solve: scene, backend, encoding, tau, robot model, message, dicts."""
+    result, scene, problems = run.result, run.scene, []
+    if result.scene != scene.name:
+        problems.append(f"scene = {result.scene!r}, not the scene's name {scene.name!r}")
+    if not isinstance(result.status, Status):
+        problems.append(f"status = {result.status!r}, not a modcore.backend.Status")
+    for key, configured in (("backend", REFERENCE_BACKEND), ("encoding", REFERENCE_ENCODING)):
+        used = {getattr(w, key) for w in run.windows} | {configured}
+        if getattr(result, key) not in used:
+            problems.append(f"{key} = {getattr(result, key)!r}, but the windows were solved with "
+                            f"{', '.join(sorted(map(str, used)))}")
+    if not (_number(result.tau) and math.isclose(result.tau, scene.tau)):
+        problems.append(f"tau = {result.tau!r}, not the scene's {scene.tau:g}")
+    if result.robot_model != scene.robot.model:
+        problems.append(f"robot_model = {result.robot_model!r}, not the scene's {scene.robot.model!r}")
+    if not isinstance(result.message, str) or (not result.message.strip() and run.slices > 1):
+        problems.append(f"message = {result.message!r}: say what was solved (e.g. '2 slices solved in turn')")
+    for key in ("slicing", "extra"):
+        if not isinstance(getattr(result, key), dict):
+            problems.append(f"{key} = {getattr(result, key)!r}, not a dict")
+    if not (_number(result.solve_seconds) and result.solve_seconds >= 0):
+        problems.append(f"solve_seconds = {result.solve_seconds!r}")
+    return problems
+
+
+def check_result_describes_the_solve(subject: Subject, cases: tuple[tuple[str, int], ...] = WINDOW_CASES,
+                                     exact: tuple[str, ...] = EXACT_CASES,
+                                     failing: tuple[tuple[str, int], ...] = NO_SOLUTION_CASES) -> str:
+    """The result names the scene, the backend and encoding that solved it, ``tau``, the robot model, with a message.
+
+    On every sliced, ``m = 1`` and no-solution case: ``scene`` is the
+    scene's name, ``backend``/``encoding`` those of the windows (SCIP, big-M),
+    ``tau`` and ``robot_model`` the scene's, ``message`` a string (not empty
+    for ``m > 1``), ``slicing`` and ``extra`` dicts.  Stops at the first case
+    that fails.
+    """
+    count = 0
+    for problem, m in tuple(cases) + tuple((p, 1) for p in exact) + tuple(failing):
+        run = _attempt(subject, problem, m)
+        assert not isinstance(run, str), run
+        problems = _description_problems(subject, run)
+        assert not problems, (f"{run.label} ({_describe(run.result)}): the result has " + "; ".join(problems)
+                              + "; a strategy's result describes the solve (build it as "
+                              "modcore.slicing.solve_in_windows does, from the scene and the windows' results)")
+        count += 1
+    assert count, "no result was checked"
+    return f"{count} results name the scene, scip, bigm, tau and the robot model"
+
+
+def _limit_case(subject: Subject, problem: str, m: int, limit: float) -> str:
+    """One padded solve with an overall ``limit``: the note; AssertionError naming the first window given too much."""
     scene = reference_problem(problem).scene
     planner = planner_for(subject, m, time_limit=limit, pad=True)
     start = time.perf_counter()
@@ -718,5 +1092,28 @@ def check_shares_time_limit(subject: Subject, case: tuple[str, int, float] = TIM
                         f"allowed {allowed:.3g} s for an overall limit of {limit:g} s")
     assert not failures, "; ".join(failures)
     shares = ", ".join(f"{w.effective_limit:.2g}" for w in windows)
-    return (f"{problem} m={m}, limit {limit:g} s: {len(windows)} windows given {shares} s; "
-            f"{wall:.2f} s in all, {result.status.value}")
+    return (f"{problem} m={m}, limit {limit:g} s: {len(windows)} window{'' if len(windows) == 1 else 's'} given "
+            f"{shares} s; {wall:.2f} s in all, {result.status.value}")
+
+
+def check_shares_time_limit(subject: Subject, cases: tuple[tuple[str, int, float], ...] = TIME_LIMIT_CASES,
+                            unlimited: tuple[str, int] = NO_LIMIT_CASE) -> str:
+    """With an overall limit, no window gets more than is left of it, and the solve ends within it; none: it runs.
+
+    First a solve with no limit at all (``solver.time_limit is None``) must
+    return a solution.  Then, for ``m = 3`` and ``m = 1``, each window is
+    padded to its whole limit (:class:`RecordingPlanner`), so the strategy is
+    seen as on a problem whose every window needs all the time it gets; a
+    window given no limit gets the overall one (the planner's default), so
+    one solve could use it all.  Stops at the first case that fails.
+    """
+    problem, m = unlimited
+    run = _attempt(subject, problem, m, time_limit=None)
+    assert not isinstance(run, str), (f"{run} (with no time limit: solver.time_limit is None); a strategy must run "
+                                      "without a limit, giving its windows none (time_limit=None) or limits of its own")
+    assert run.result.has_solution, (f"{run.label} with no time limit: {_describe(run.result)}; every window of this "
+                                     "small problem has a solution")
+    notes = [f"{problem} m={m} with no limit: {run.result.status.value}"]
+    for problem, m, limit in cases:
+        notes.append(_limit_case(subject, problem, m, limit))
+    return "; ".join(notes)

@@ -1,16 +1,26 @@
 """Receding-horizon slicing (model-predictive style).
 
-A window of ``window`` transitions is solved exactly from the current state,
-with the goal(-tracking) term on its last position; its first ``commit``
-transitions are kept and the window moves on.  The last window reaches the
-end of the horizon and is kept whole.  Unlike uniform slicing, every kept
-step was planned seeing ``window - commit`` steps beyond it, which is what
-lets it foresee an obstacle just past a slice boundary.  The time limit, if
-any, is shared equally by the windows.
+Each window is solved exactly from the current state, with the goal(-tracking)
+term on its last position; its first transitions are kept and the next window
+starts where they end.  Unlike uniform slicing, every kept step but the last
+window's was planned seeing the steps beyond it, which is what lets it
+foresee an obstacle just past a slice boundary.  The time limit, if any, is
+shared equally by the windows.
 
-Without the options, ``m = --slices`` sets them: ``commit = ceil((T-1)/m)``
-and ``window = 2 commit`` (capped at ``T - 1``), so there are ``m`` windows
-and ``m = 1`` is the exact, unsliced solve, as for every strategy.
+With the options at 0 (the default) ``m = --slices`` sets the windows: there
+are ``m``, window ``i`` keeps slice ``i`` of the uniform split
+(``split_transitions``: ``ceil((T-1)/m)`` or one less) and solves it with the
+next slice as its look-ahead (``window`` > 0: that many transitions instead,
+never fewer than it keeps); the last window is its slice alone.  ``m = 1`` is
+the exact, unsliced solve, as for every strategy.  This is what
+``modcore check receding`` checks (a sliced strategy: ``exact = False``).
+
+With ``commit`` set the options fix the windows instead and ``--slices`` is
+not used (not even ``1``): solve ``window`` transitions (0: ``2 commit``),
+keep the first ``commit``, move on; the window that reaches the end of the
+horizon is kept whole.  Such an instance is a different strategy from the one
+the conformance suite checks: its window count follows from ``T``, ``window``
+and ``commit``, not from ``m``.
 """
 
 from __future__ import annotations
@@ -19,11 +29,11 @@ from modcore.errors import ConfigError
 from modcore.plugin import hookimpl
 from modcore.result import Result
 from modcore.scene import Scene
-from modcore.slicing import SlicingStrategy, WindowSolver, solve_in_windows
+from modcore.slicing import SlicingStrategy, WindowSolver, solve_in_windows, split_transitions
 
 
 def receding_schedule(transitions: int, window: int, commit: int) -> list[tuple[int, int]]:
-    """``(solved, kept)`` transitions of every window covering ``transitions``."""
+    """``(solved, kept)`` transitions of every window covering ``transitions`` (explicit ``commit``)."""
     schedule, position = [], 0
     while position < transitions:
         remaining = transitions - position
@@ -35,15 +45,32 @@ def receding_schedule(transitions: int, window: int, commit: int) -> list[tuple[
     return schedule
 
 
+def sliced_schedule(transitions: int, slices: int, window: int = 0) -> list[tuple[int, int]]:
+    """``(solved, kept)`` of ``slices`` windows: each keeps its slice of the uniform split, looking ahead.
+
+    Window ``i`` solves its slice and the next (or ``window`` transitions,
+    at least its slice), never past the horizon; the last solves its slice.
+    ``sliced_schedule(11, 2) == [(11, 6), (5, 5)]``.
+    """
+    kept = split_transitions(transitions, slices)
+    schedule, position = [], 0
+    for i, length in enumerate(kept):
+        ahead = window or length + (kept[i + 1] if i + 1 < len(kept) else 0)
+        schedule.append((min(transitions - position, max(length, ahead)), length))
+        position += length
+    return schedule
+
+
 class RecedingHorizon(SlicingStrategy):
-    """Solve ``window`` transitions, keep the first ``commit``, move on."""
+    """``m`` windows, each keeping its slice and looking one slice ahead (or what ``window``/``commit`` fix)."""
 
     name = "receding"
-    description = "receding horizon: solve a window of W steps, keep the first C, move on"
+    description = "receding horizon: m windows, each solved with a look-ahead, its first part kept"
     option_defaults = {"window": 0, "commit": 0}
     option_help = {
-        "window": "transitions solved per window (W); 0: 2 * commit",
-        "commit": "transitions kept per window (C <= W); 0: ceil((T - 1) / m)",
+        "window": "transitions solved per window (W); 0: its slice and the next (with commit: 2 * commit)",
+        "commit": "transitions kept per window (C <= W), fixing the windows (--slices unused); "
+                  "0: m windows, each keeping its slice of the uniform split",
     }
 
     def __init__(self, **options: object) -> None:
@@ -55,23 +82,25 @@ class RecedingHorizon(SlicingStrategy):
                 f"got window={window}, commit={commit}"
             )
 
-    def window_and_commit(self, transitions: int, slices: int) -> tuple[int, int]:
-        """The options, or what ``slices`` implies where they are 0."""
-        commit = self.options["commit"] or -(-transitions // slices)
-        window = self.options["window"] or min(transitions, 2 * commit)
-        return window, min(commit, window)
+    def schedule(self, transitions: int, slices: int) -> list[tuple[int, int]]:
+        """``(solved, kept)`` transitions of each window: ``m`` windows, or what the options fix."""
+        window, commit = self.options["window"], self.options["commit"]
+        if commit:
+            return receding_schedule(transitions, min(transitions, window or 2 * commit), commit)
+        return sliced_schedule(transitions, slices, window)
 
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
-        window, commit = self.window_and_commit(scene.horizon - 1, slices)
-        schedule = receding_schedule(scene.horizon - 1, window, commit)
+        schedule = self.schedule(scene.horizon - 1, slices)
+        if len(schedule) == 1:
+            return solver.solve_window(scene, time_limit=solver.time_limit)
         per_window = None if solver.time_limit is None else solver.time_limit / len(schedule)
         windows = [(solved, kept, per_window) for solved, kept in schedule]
-        if len(windows) == 1:
-            return solver.solve_window(scene, time_limit=solver.time_limit)
+        solved = [s for s, _ in schedule]
         result = solve_in_windows(
-            scene, windows, solver, f"{len(windows)} receding windows (W={window}, C={commit}); optimality not proven"
+            scene, windows, solver, f"{len(windows)} receding windows (solved {solved} transitions, kept "
+            f"{[k for _, k in schedule]}); optimality not proven"
         )
-        result.slicing.update({"m": len(windows), "window": window, "commit": commit})
+        result.slicing.update({"m": len(windows), "solved": solved})
         return result
 
 

@@ -11,7 +11,9 @@ incumbent: stopped at any time it returns a feasible answer at least as good
 as the sliced one, with its gap; given the time, it proves the optimum.  When
 its incumbent has cut the obstacles' budget ``J - J_free`` enough (option
 ``recap``), it restarts capped at the new cost, on a smaller model.
-Needs a backend that declares warm start.
+Needs a backend that declares warm start.  An exact strategy (``exact =
+True``): ``m`` is a tuning knob of the incumbent pass, not a promise of ``m``
+windows, and the conformance suite checks that every ``m`` gives ``J*``.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ class WarmStartedExact(SlicingStrategy):
     name = "warmstart"
     description = "exact solves capped at an incumbent's cost (uniform slicing or CP-SAT), re-capped as it improves"
     needs_warm_start = True
+    exact = True
+    """``m`` only sets the incumbent pass; the answer is the optimum for every ``m`` (given the time)."""
     option_defaults = {
         "slices": 2, "warm_share": 0.25, "cap": True, "recap": 0.3, "max_rounds": 8,
         "incumbent": "uniform", "cpsat_share": 0.25, "probe": False, "incumbent_encoding": "",
