@@ -379,8 +379,11 @@ def add_tight_big_m(
     -------
     EncodingReport
         Binaries and rows added; :meth:`SideReach.pair_counts` and the
-        largest and mean M as details.
+        largest and mean M as details (only ``pairs = 0`` when there is no
+        obstacle or no step, and nothing is added).
     """
+    if reach.s_min.size == 0:
+        return EncodingReport(0, 0, {"pairs": 0})
     keep = reach.written  # (n, S, 4) sides to write
     if only is not None:
         keep = keep & only[..., None]

@@ -34,8 +34,6 @@ class TightBigMEncoding(CollisionEncoding):
     description = "big-M with the smallest valid M per obstacle, step and side; never-close pairs dropped"
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
-        if context.n_obstacles == 0 or len(context.steps) == 0:
-            return EncodingReport(0, 0, {"pairs": 0})
         return add_tight_big_m(model, context, side_reach(model, context), "tight")
 
 
