@@ -250,7 +250,7 @@ def add_side_rows(
     model: MIQPModel,
     name: str,
     context: CollisionContext,
-    reach: SideReach,
+    steps: np.ndarray,
     entries: Entries,
     binary: np.ndarray | None = None,
     big_m: np.ndarray | float | None = None,
@@ -260,8 +260,9 @@ def add_side_rows(
 ) -> RowGroup:
     """The side rows ``s_j + M xi >= R`` of ``entries``, one M per row.
 
-    A row with a binary ``xi`` is freed by ``xi = 1`` (big-M forms); one
-    without is the plain row ``s_j >= R``.  Other ways of relaxing a row
+    A row with a binary ``xi`` is freed by ``xi = 1`` (big-M forms) when its
+    M is large enough (``reach.big_m``, ``R - s_min``, is the smallest that
+    is); one without is the plain row ``s_j >= R``.  Other ways of relaxing a row
     (a code, as ``log2``'s) come in as ``terms`` with ``offset`` taken off
     ``R``; ``indicator`` makes every row hold only where its binary is 1.
 
@@ -274,16 +275,16 @@ def add_side_rows(
         rows an encoding such as ``lazy`` may add on demand.
     context
         The encoding's context.
-    reach
-        The reach the entries index; gives ``R`` and the default M.
+    steps
+        The steps the entries' ``s`` index (e.g. ``reach.steps``).
     entries
         ``(i, s, j)`` of every row.
     binary
         The variable index of every row's relaxing binary, ``(N,)``, -1 for
         a plain row; None: every row plain.
     big_m
-        M of every row (or one for all); default ``reach.big_m`` of the
-        entries, the smallest valid one.  Unused where there is no binary.
+        M of every row, ``(N,)`` (e.g. ``reach.big_m[entries]``), or one for
+        all; needed with ``binary``, unused where a row has none.
     terms
         More terms of every row.
     offset
@@ -299,20 +300,23 @@ def add_side_rows(
 
     Raises
     ------
+    ValueError
+        When ``binary`` comes without ``big_m``.
     ModcoreError
         When a relaxed row's M is not finite (the positions are unbounded).
     """
-    i, s, j = entries
-    row_terms = side_terms(context, reach.steps, entries) + list(terms or [])
+    i = entries[0]
+    row_terms = side_terms(context, steps, entries) + list(terms or [])
     if binary is not None:
+        if big_m is None:
+            raise ValueError(f"{name}: rows relaxed by a binary need their M (big_m, e.g. reach.big_m[entries])")
         binary = np.asarray(binary)
-        m = reach.big_m[i, s, j] if big_m is None else np.broadcast_to(np.asarray(big_m, float), binary.shape)
-        m = np.where(binary >= 0, m, 0.0)
+        m = np.where(binary >= 0, np.broadcast_to(np.asarray(big_m, float), binary.shape), 0.0)
         if not np.all(np.isfinite(m)):
             raise ModcoreError(f"{name}: the positions are unbounded, so no finite M exists; "
                                "give robot.bounds in the scene")
         row_terms.append((m, np.maximum(binary, 0)))
-    lower = reach.separation[i, s, j] - offset
+    lower = np.asarray(context.separation, float)[i] - offset
     return model.add_rows(name, row_terms, lower=lower, indicator=None if indicator is None else (indicator, 1.0))
 
 
@@ -395,7 +399,8 @@ def add_tight_big_m(
     binary_of = np.full(keep.shape, -1, dtype=np.int64)
     binary_of[i_idx, s_idx, j_idx] = xi
     entries = np.nonzero(keep)
-    add_side_rows(model, f"{prefix}_separation", context, reach, entries, binary=binary_of[entries])
+    binary, big_m = binary_of[entries], reach.big_m[entries]
+    add_side_rows(model, f"{prefix}_separation", context, reach.steps, entries, binary, big_m)
     pairs = np.nonzero(count > 1)
     if len(pairs[0]):
         add_one_side_rows(model, f"{prefix}_one_side", binary_of[pairs])

@@ -102,13 +102,13 @@ def test_side_rows_one_m_per_row_and_plain_rows() -> None:
     reach = side_reach(model, context)
     xi = model.add_variables("xi", 2, binary=True)
     entries = (np.array([1, 1]), np.array([0, 0]), np.array([1, 2]))  # near: left, above
-    add_side_rows(model, "t_separation", context, reach, entries, binary=xi)
+    add_side_rows(model, "t_separation", context, reach.steps, entries, xi, reach.big_m[entries])
     x, y = _ints(*context.robot_position[0])
     ox, oy = _ints(*context.obstacle_position[1, 0])
     assert _row(model, "t_separation", 0) == {x: -1.0, ox: 1.0, int(xi[0]): 0.5}  # -(x - o_x) + 0.5 xi >= 1
     assert _row(model, "t_separation", 1) == {y: 1.0, oy: -1.0, int(xi[1]): 1.0}  # (y - o_y) + 1 xi >= 1
     assert model.row_lower.tolist() == [1.0, 1.0]
-    add_side_rows(model, "t_plain", context, reach, entries, binary=np.array([-1, xi[1]]), big_m=7.0, offset=0.25)
+    add_side_rows(model, "t_plain", context, reach.steps, entries, np.array([-1, xi[1]]), 7.0, offset=0.25)
     assert _row(model, "t_plain", 0) == {x: -1.0, ox: 1.0}  # no binary: plain
     assert _row(model, "t_plain", 1)[int(xi[1])] == 7.0
     assert model.row_lower[-2:].tolist() == [0.75, 0.75]
@@ -120,8 +120,11 @@ def test_side_rows_refuse_an_infinite_m() -> None:
     obstacle = model.add_variables("obstacle", (1, 1, 2), 0.0, 0.0)
     context = CollisionContext(reference_problem("one_obstacle").scene, robot, obstacle, np.ones(1), np.arange(1))
     xi = model.add_variables("xi", 1, binary=True)
+    reach, entries = side_reach(model, context), (np.zeros(1, int),) * 3
     with pytest.raises(ModcoreError, match="unbounded"):
-        add_side_rows(model, "t_separation", context, side_reach(model, context), (np.zeros(1, int),) * 3, xi)
+        add_side_rows(model, "t_separation", context, reach.steps, entries, xi, reach.big_m[entries])
+    with pytest.raises(ValueError, match="need their M"):
+        add_side_rows(model, "t_separation", context, reach.steps, entries, xi)
 
 
 def test_one_side_rows_in_their_three_meanings() -> None:
@@ -186,7 +189,7 @@ def test_no_encoding_takes_geometry_from_another_plugin(module: str) -> None:
     for node in imports:
         if (node.module or "").startswith("modcore_plugins"):
             taken = {alias.name for alias in node.names} & set(toolkit.__all__)
-            assert not taken, f"{module}.py imports {sorted(taken)} from {node.module}; take them from modcore.encodings"
+            assert not taken, f"{module}.py imports {sorted(taken)} from {node.module}: use modcore.encodings"
     assert module == "lazy" or any(node.module == "modcore.encodings" for node in imports), module
 
 
@@ -203,7 +206,8 @@ def test_bigm_tight_model_unchanged_by_the_toolkit() -> None:
     assert (report.binaries, report.rows, built.model.n_rows) == (139, 175, 373)
     assert {g: built.model.row_groups[g].count for g in ("tight_separation", "tight_one_side")} == {
         "tight_separation": 139, "tight_one_side": 36}
-    assert report.details["M_max"] == pytest.approx(9.4) and report.details["M_mean"] == pytest.approx(4.8366906474820155)
+    assert report.details["M_max"] == pytest.approx(9.4)
+    assert report.details["M_mean"] == pytest.approx(4.8366906474820155)
     assert report.details["pairs_never_close"] == 12 and report.details["sides_dropped"] == 5
     solved = planner.backend.solve(built.model, SolveOptions(time_limit=120.0))
     assert solved.status.value == "optimal"

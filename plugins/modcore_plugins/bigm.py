@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
-from modcore.encodings import SIDES, add_one_side_rows, add_side_rows, side_reach
+from modcore.encodings import SIDES, add_one_side_rows, add_side_rows
 from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
@@ -82,7 +82,7 @@ class BigMEncoding(CollisionEncoding):
         xi = model.add_variables("bigm_side", (n, len(steps), len(SIDES)), binary=True)
         rows_before = model.n_rows
         j, i, s = (index.reshape(-1) for index in np.indices((len(SIDES), n, len(steps))))  # side by side
-        add_side_rows(model, "bigm_separation", context, side_reach(model, context), (i, s, j), xi[i, s, j], big_m)
+        add_side_rows(model, "bigm_separation", context, steps, (i, s, j), xi[i, s, j], big_m)
         add_one_side_rows(model, "bigm_one_side", xi)
         return EncodingReport(int(xi.size), model.n_rows - rows_before, {"M": big_m})
 

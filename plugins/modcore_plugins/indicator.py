@@ -55,8 +55,8 @@ class IndicatorEncoding(CollisionEncoding):
 
         switched_sides = np.nonzero(switched)
         z = model.add_variables("indicator_side", len(switched_sides[0]), binary=True)
-        add_side_rows(model, "indicator_separation", context, reach, switched_sides, indicator=z)
-        add_side_rows(model, "indicator_only_side", context, reach, np.nonzero(plain))
+        add_side_rows(model, "indicator_separation", context, reach.steps, switched_sides, indicator=z)
+        add_side_rows(model, "indicator_only_side", context, reach.steps, np.nonzero(plain))
 
         # At least one side on: sum of the pair's z >= 1.
         z_of = np.full(keep.shape, -1, dtype=np.int64)

@@ -123,7 +123,8 @@ class Log2Encoding(CollisionEncoding):
         code = CODES[count[i_all, s_all], rank[i_all, s_all, j_all]]  # (N, 2)
         big_m = np.where(bits[i_all, s_all] > 0, reach.big_m[i_all, s_all, j_all], 0.0)
         bit_terms, shift = code_rows(big_m, code, bit_index[i_all, s_all])
-        add_side_rows(model, "log2_separation", context, reach, (i_all, s_all, j_all), terms=bit_terms, offset=shift)
+        add_side_rows(model, "log2_separation", context, reach.steps, (i_all, s_all, j_all), terms=bit_terms,
+                      offset=shift)
         return EncodingReport(
             n_bits,
             model.n_rows - rows_before,

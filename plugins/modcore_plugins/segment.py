@@ -88,7 +88,8 @@ class SegmentEncoding(CollisionEncoding):
         binary_of[np.nonzero(with_binary)] = xi
         for reach in (start, end):
             write = np.nonzero(keep & ~reach.always)  # a side that always holds at this end needs no row there
-            add_side_rows(model, "segment_separation", context, reach, write, binary_of[write])
+            binary, big_m = binary_of[write], reach.big_m[write]
+            add_side_rows(model, "segment_separation", context, reach.steps, write, binary, big_m)
         add_one_side_rows(model, "segment_one_side", binary_of[np.nonzero(count > 1)])
         binaries = int(xi.size)
         details: dict[str, object] = {key.replace("pairs", "transitions"): v for key, v in joint.pair_counts().items()}

@@ -49,12 +49,13 @@ class TightBigMEncoding(CollisionEncoding):
         rows_before = model.n_rows
         hard = np.nonzero(possible & (count == 1)[..., None])
         if len(hard[0]):
-            add_side_rows(model, "tight_bigm_hard_side", context, reach, hard)  # the one side left: plain
+            add_side_rows(model, "tight_bigm_hard_side", context, reach.steps, hard)  # the one side left: plain
         soft = np.nonzero(possible & (count >= 2)[..., None])
         binaries = len(soft[0])
         if binaries:
             xi = model.add_variables("tight_bigm_side", binaries, binary=True)
-            add_side_rows(model, "tight_bigm_separation", context, reach, soft, binary=xi)  # M_j = R - s_min
+            m = reach.big_m[soft]  # R - s_min, the smallest M that frees the row
+            add_side_rows(model, "tight_bigm_separation", context, reach.steps, soft, xi, m)
             side_binary = np.full(possible.shape, -1, dtype=np.int64)
             side_binary[soft] = xi
             add_one_side_rows(model, "tight_bigm_one_side", side_binary[np.nonzero(count >= 2)])
