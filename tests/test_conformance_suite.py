@@ -14,7 +14,7 @@ from broken_plugins.dynamics import StepMismatchDynamics
 from modcore.backend import Capabilities
 from modcore.cli import main
 from modcore.plugin import build_registry, hookimpl, manager
-from modcore.testing import CheckOutcome, SuiteReport, checks_for, parametrize_with_checks, run_checks
+from modcore.testing import CheckOutcome, Subject, SuiteReport, checks_for, parametrize_with_checks, run_checks
 from modcore.testing.checks_common import known_features
 from modcore.testing.harness import as_subject
 from modcore_plugins.scip import ScipBackend
@@ -232,7 +232,9 @@ def test_plugins_doc_names_every_hook_check_and_reference_problem() -> None:
     text = PLUGINS_DOC.read_text(encoding="utf-8")
     hooks = [name for name in vars(spec) if name.startswith("modcore_")]
     assert hooks and all(f"`{h}(registry)`" in text for h in hooks), [h for h in hooks if h not in text]
-    plugins = ["scip", "bigm", "uniform", "single_integrator", "obstacle", StepMismatchDynamics]
+    from modcore.plugin import default_registry
+
+    plugins = [Subject(e.kind, e.cls) for e in default_registry().all_entries()] + [StepMismatchDynamics]
     bases = {c.base_name for p in plugins for c in checks_for(p)}
     assert all(f"`{b}" in text for b in bases), sorted(b for b in bases if b not in text)
     assert all(f"`{n}`" in text or f"`{n.replace('_mirrored', '')}` (and `_mirrored`)" in text
