@@ -1,0 +1,7 @@
+"""``python -m modcore.cli``: the ``modcore`` command."""
+
+import sys
+
+from modcore.cli import main
+
+sys.exit(main())

@@ -1,0 +1,127 @@
+"""``modcore solve SCENE``: solve a scene, verify the answer, print a summary, write JSON and PNG."""
+
+from __future__ import annotations
+
+import argparse
+
+from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, check_writable, integer, load_scene,
+                                nonnegative_float, positive_float)
+from modcore.config import SolveConfig, load_config
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``solve`` command and its flags to the subcommand parsers ``sub``."""
+    solve = sub.add_parser("solve", help="solve a scene and verify the answer")
+    solve.add_argument("scene", help="scene TOML file")
+    solve.add_argument("--backend", help="MIQP backend plugin (default scip)")
+    solve.add_argument("--encoding", help="collision-encoding plugin (default bigm)")
+    solve.add_argument("--slicing", help="horizon-slicing plugin (default uniform)")
+    solve.add_argument("--slices", type=integer(1), help="number of slices m (default 1: exact)")
+    solve.add_argument("--time-limit", type=positive_float, help="time limit in seconds")
+    solve.add_argument("--mip-gap", type=nonnegative_float, help="relative gap at which to stop")
+    solve.add_argument("--threads", type=integer(1), help="solver threads")
+    solve.add_argument("--seed", type=integer(0), help="solver random seed")
+    solve.add_argument("--compare-exact", action="store_true", default=None,
+                       help="also solve unsliced in the same run and report epsilon, deltas and the bound")
+    solve.add_argument("--reference-objective", type=positive_float,
+                       help="the known optimum J*, to report epsilon against")
+    solve.add_argument("--objective-cap", type=positive_float,
+                       help="cost of a known solution: the model is cut to what can do as well (same optimum)")
+    solve.add_argument("--polish", action="store_true", default=None,
+                       help="re-solve the QP with the backend's binaries fixed (qpsolvers)")
+    solve.add_argument("--obstacle-model", metavar="NAME",
+                       help="the obstacle dynamics plugin that moves every obstacle (default obstacle)")
+    solve.add_argument("--config", help="config TOML naming backend, encoding, slicing and options")
+    solve.add_argument("--json", help="write the result JSON here")
+    solve.add_argument("--plot", help="write a PNG figure here")
+    solve.add_argument("--verbose", action="store_true", default=None, help="show the solver's log")
+    solve.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Solve; 0 with a solution, 1 without (infeasible, none in time, rejected)."""
+    from modcore.planner import Planner
+
+    config = load_config(args.config) if args.config else SolveConfig()
+    config = config.merged(
+        backend=args.backend,
+        encoding=args.encoding,
+        slicing=args.slicing,
+        slices=args.slices,
+        time_limit=args.time_limit,
+        mip_gap=args.mip_gap,
+        threads=args.threads,
+        seed=args.seed,
+        verbose=args.verbose,
+        compare_exact=args.compare_exact,
+        reference_objective=args.reference_objective,
+        polish=args.polish,
+        objective_cap=args.objective_cap,
+        obstacle_model=args.obstacle_model,
+    )
+    scene = load_scene(args.scene)
+    for target in (args.json, args.plot):
+        check_writable(target)
+    planner = Planner(config)
+    result = planner.solve(scene)
+    if args.json:
+        result.write_json(args.json)
+    if args.plot and result.has_solution:
+        from modcore.plot import plot_result
+
+        plot_result(scene, result, args.plot)
+    if not args.quiet:
+        print(summary(scene, result, args))
+    return EXIT_SOLVED if result.status.has_solution else EXIT_NO_SOLUTION
+
+
+def summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no-untyped-def]
+    """The lines ``modcore solve`` prints: status, model size, costs, moved obstacles, verdict, files."""
+    lines = [f"scene {scene.name!r}: {result.status.value} in {result.solve_seconds:.2f} s "
+             f"(backend {result.backend}, encoding {result.encoding}, "
+             f"slicing {result.slicing.get('strategy')} m={result.slicing.get('m')})"]
+    model = result.model
+    if model:
+        lines.append(f"  model: {model.get('variables')} variables, {model.get('binaries')} binaries, {model.get('rows')} rows")
+    if result.has_solution:
+        gap = "n/a" if result.mip_gap is None else f"{result.mip_gap:.2e}"
+        lines.append(f"  J = {result.objective:.6g}  (J_r = {result.J_r:.6g}, J_o = {result.J_o:.6g}, gap {gap})")
+        moved = result.moved_obstacles()
+        if moved:
+            parts = [f"{n} by {float((d[0] ** 2 + d[1] ** 2) ** 0.5):.3g}" for n, d in result.displacements.items() if n in moved]
+            lines.append("  moved: " + ", ".join(parts))
+        else:
+            lines.append("  moved: none")
+        from modcore.verify import Verification
+
+        v = result.verification
+        lines.append("  " + Verification(**v).summary() if v else "  not verified")
+    elif result.message:
+        lines.append(f"  {result.message}")
+    lines += slicing_lines(result)
+    for target, label in ((args.json, "result"), (args.plot if result.has_solution else None, "figure")):
+        if target:
+            lines.append(f"  {label} written to {target}")
+    return "\n".join(lines)
+
+
+def slicing_lines(result) -> list[str]:  # type: ignore[no-untyped-def]
+    """Per-slice figures and epsilon of a sliced result, when there are any."""
+    extra = result.extra
+    lines = []
+    slices = extra.get("slices") or []
+    if slices:
+        lines.append("  slices: " + "; ".join(
+            f"{i + 1}: {s['status']} {s['solve_seconds']:.2f} s"
+            + (f", J_r {s['J_r']:.4g}, J_o {s['J_o']:.4g}" if s.get("J_r") is not None else "")
+            for i, s in enumerate(slices)))
+    if "epsilon" in extra:
+        line = f"  epsilon = {extra['epsilon']:.4g} against J* = {extra['J_star']:.6g} ({extra.get('J_star_status')})"
+        if "epsilon_bound" in extra:
+            m = len(extra.get("deltas", []))
+            line += (f"; bound m*delta_max/J* = {extra['epsilon_bound']:.4g} (m = {m}); "
+                     f"deltas " + ", ".join(f"{d:.4g}" for d in extra["deltas"]))
+        lines.append(line)
+    return lines
