@@ -311,7 +311,7 @@ def test_sliced_and_exact_strategies_get_their_own_checks() -> None:
 def test_receding_makes_m_windows_each_keeping_its_slice() -> None:
     """The derived schedule: m windows, kept parts the uniform split, each looking one slice ahead."""
     from modcore.slicing import split_transitions
-    from modcore_plugins.receding import RecedingHorizon, sliced_schedule
+    from modcore_plugins.strategies.sliced.receding import RecedingHorizon, sliced_schedule
 
     assert sliced_schedule(11, 2) == [(11, 6), (5, 5)]
     assert sliced_schedule(11, 3) == [(8, 4), (7, 4), (3, 3)]
@@ -354,6 +354,10 @@ def test_one_window_for_m_2_fails_only_the_m_windows_checks() -> None:
      "corridor_small, m = 1: window 2 of 2 was given time_limit = 2 s"),
     (slicings.OneSliceThroughLoopSlicing, "check_one_slice_equals_unsliced",
      "one_obstacle, m = 1: reported feasible (J = 1.2038815), the unsliced solve optimal"),
+    (slicings.ObstaclesOneStepStaleSlicing, "check_windows_continue", "corridor_small, m = 5: the strategy raised "
+                                                                     "SceneError: robot.start: lies inside obstacle"),
+    (slicings.MissingSolveSecondsSlicing, "check_result_describes_the_solve",
+     "solve_seconds = None as the strategy returned it"),
 ], ids=lambda v: v.name if isinstance(v, type) else None)
 def test_round_2_slicing_mutant_fails_its_check_naming_the_cause(mutant: type, check: str, says: str) -> None:
     result, message = _outcomes(mutant, check)[check]

@@ -75,8 +75,13 @@ A window's start may be its predecessor's state clipped into the bounds
 (``modcore.slicing.sub_scene``: a solver may stop a hair outside); the faults
 the continuity check looks for move a state by centimetres."""
 
-SLICED_CASES = (("corridor_small", 2), ("corridor_small", 3), ("double_integrator", 2), ("free_path", 10))
-"""(problem, m) whose joined trajectories are verified; ``m = T - 1`` on the free path is one step a slice."""
+SLICED_CASES = (("corridor_small", 2), ("corridor_small", 3), ("corridor_small", 5), ("double_integrator", 2),
+                ("free_path", 10))
+"""(problem, m) whose joined trajectories are verified; ``m = T - 1`` on the free path is one step a slice.
+
+With ``m = 5`` on the corridor uniform slicing moves an obstacle on the last
+kept step of three windows (the others' obstacles rest there): a window that
+starts the obstacles a step early or late is seen."""
 OPTIMUM_CASES = (("one_obstacle", 2), ("fig2_small", 2), ("corridor_small", 2), ("corridor_small", 3))
 """(problem, m) whose ``J^s`` is compared with ``J*``."""
 WINDOW_CASES = tuple(dict.fromkeys(SLICED_CASES + OPTIMUM_CASES))
@@ -176,6 +181,7 @@ class RecordingPlanner(Planner):
         self.fail_window = fail_window
         self.windows: list[WindowCall] = []
         self.returned: Trajectories | None = None
+        self.returned_seconds: Any = None
         self._began = time.perf_counter()
         self.strategy = _Returning(self.strategy, self)  # type: ignore[assignment]
 
@@ -235,6 +241,7 @@ class _Returning:
         result = self._strategy.run(scene, slices, solver)
         robot, obstacles = _copy_arrays(result) if isinstance(result, Result) else (None, None)
         self._planner.returned = None if robot is None else (robot, obstacles)
+        self._planner.returned_seconds = getattr(result, "solve_seconds", None)
         return result
 
     def __getattr__(self, name: str) -> Any:
@@ -252,6 +259,8 @@ class SlicedRun:
     seconds: float = 0.0
     returned: Trajectories | None = None
     """The arrays the strategy returned, before the planner verified them (and dropped them if rejected)."""
+    returned_seconds: Any = None
+    """The ``solve_seconds`` the strategy returned (the planner puts its own wall time in for a missing one)."""
 
     @property
     def label(self) -> str:
@@ -275,7 +284,8 @@ def run_sliced(subject: Subject, problem: str, slices: int, time_limit: float | 
     planner = planner_for(subject, slices, time_limit, fail_window=fail_window)
     start = time.perf_counter()
     result = planner.solve(scene)
-    return SlicedRun(scene, slices, result, list(planner.windows), time.perf_counter() - start, planner.returned)
+    return SlicedRun(scene, slices, result, list(planner.windows), time.perf_counter() - start, planner.returned,
+                     planner.returned_seconds)
 
 
 def sliced(subject: Subject, problem: str, slices: int, time_limit: float | None = TIME_LIMIT,
@@ -1018,7 +1028,7 @@ def check_reports_no_solution(subject: Subject, cases: tuple[tuple[str, int], ..
     return "; ".join(notes)
 
 
-def _description_problems(subject: Subject, run: SlicedRun) -> list[str]:
+def _description_problems(run: SlicedRun) -> list[str]:
     """What the result says wrongly of the solve: scene, backend, encoding, tau, robot model, message, dicts."""
     result, scene, problems = run.result, run.scene, []
     if result.scene != scene.name:
@@ -1039,8 +1049,9 @@ def _description_problems(subject: Subject, run: SlicedRun) -> list[str]:
     for key in ("slicing", "extra"):
         if not isinstance(getattr(result, key), dict):
             problems.append(f"{key} = {getattr(result, key)!r}, not a dict")
-    if not (_number(result.solve_seconds) and result.solve_seconds >= 0):
-        problems.append(f"solve_seconds = {result.solve_seconds!r}")
+    if not (_number(run.returned_seconds) and run.returned_seconds >= 0):
+        problems.append(f"solve_seconds = {run.returned_seconds!r} as the strategy returned it (the planner put in "
+                        "its own wall time): a Result's solve_seconds is a number of seconds, e.g. the windows' sum")
     return problems
 
 
@@ -1059,7 +1070,7 @@ def check_result_describes_the_solve(subject: Subject, cases: tuple[tuple[str, i
     for problem, m in tuple(cases) + tuple((p, 1) for p in exact) + tuple(failing):
         run = _attempt(subject, problem, m)
         assert not isinstance(run, str), run
-        problems = _description_problems(subject, run)
+        problems = _description_problems(run)
         assert not problems, (f"{run.label} ({_describe(run.result)}): the result has " + "; ".join(problems)
                               + "; a strategy's result describes the solve (build it as "
                               "modcore.slicing.solve_in_windows does, from the scene and the windows' results)")

@@ -30,8 +30,8 @@ from modcore.slicing import (
     split_transitions,
     sub_scene,
 )
-from modcore_plugins.receding import receding_schedule, sliced_schedule
-from modcore_plugins.uniform import UniformSlicing
+from modcore_plugins.strategies.sliced.receding import receding_schedule, sliced_schedule
+from modcore_plugins.strategies.sliced.uniform import UniformSlicing
 
 
 class WindowLoop(SlicingStrategy):
@@ -656,3 +656,38 @@ class OneSliceThroughLoopSlicing(WindowLoop):
         if not part.has_solution:
             return self.none_found(scene, part, 0, [(scene.horizon - 1, scene.horizon - 1)], [])
         return self.finish(scene, [part], [(scene.horizon - 1, scene.horizon - 1)])
+
+
+class ObstaclesOneStepStaleSlicing(WindowLoop):
+    """Starts the next window's robot at the kept end but its obstacles one step earlier (``[:, kept - 1]``).
+
+    The obstacle arrays are indexed by their own count of states, off by
+    one: an obstacle still moving on the kept part's last step starts the
+    next window where it was a step before (on ``corridor_small`` with
+    ``m = 5`` three obstacles do).  Must fail ``check_windows_continue``.
+    """
+
+    name = "broken_obstacles_one_step_stale"
+    description = "broken on purpose: the next window's obstacles start a step before the kept end"
+    must_fail = "check_windows_continue"
+
+    def next_start(self, window: Scene, part: Result, kept_part: Result, kept: int) -> tuple[np.ndarray, np.ndarray]:
+        return kept_part.robot[-1], part.obstacle_array(window)[:, kept - 1]  # type: ignore[index]
+
+
+class MissingSolveSecondsSlicing(WindowLoop):
+    """Returns its joined result with ``solve_seconds = None`` ("the planner times the solve anyway").
+
+    A Result's ``solve_seconds`` is a number; outside the planner (a
+    strategy that calls another, a benchmark) None breaks every sum.  Must
+    fail ``check_result_describes_the_solve``.
+    """
+
+    name = "broken_missing_solve_seconds"
+    description = "broken on purpose: the joined result has no solve_seconds"
+    must_fail = "check_result_describes_the_solve"
+
+    def finish(self, scene: Scene, parts: list[Result], windows: list[tuple[int, int]]) -> Result:
+        result = super().finish(scene, parts, windows)
+        result.solve_seconds = None  # type: ignore[assignment]
+        return result
