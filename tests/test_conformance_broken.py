@@ -310,8 +310,11 @@ def test_sliced_and_exact_strategies_get_their_own_checks() -> None:
 
 def test_receding_makes_m_windows_each_keeping_its_slice() -> None:
     """The derived schedule: m windows, kept parts the uniform split, each looking one slice ahead."""
+    from broken_plugins.slicings import sliced_schedule
+    from modcore.plugin import default_registry
     from modcore.slicing import split_transitions
-    from modcore_plugins.strategies.sliced.receding import RecedingHorizon, sliced_schedule
+
+    RecedingHorizon = default_registry().get("slicing", "receding")
 
     assert sliced_schedule(11, 2) == [(11, 6), (5, 5)]
     assert sliced_schedule(11, 3) == [(8, 4), (7, 4), (3, 3)]

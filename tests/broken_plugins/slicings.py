@@ -30,8 +30,12 @@ from modcore.slicing import (
     split_transitions,
     sub_scene,
 )
-from modcore_plugins.strategies.sliced.receding import receding_schedule, sliced_schedule
-from modcore_plugins.strategies.sliced.uniform import UniformSlicing
+try:  # the layout by kind (issue 13)
+    from modcore_plugins.strategies.sliced.receding import receding_schedule, sliced_schedule
+    from modcore_plugins.strategies.sliced.uniform import UniformSlicing
+except ModuleNotFoundError:  # the flat layout before it
+    from modcore_plugins.receding import receding_schedule, sliced_schedule  # type: ignore[no-redef]
+    from modcore_plugins.uniform import UniformSlicing  # type: ignore[no-redef]
 
 
 class WindowLoop(SlicingStrategy):
