@@ -14,6 +14,7 @@ import numpy as np
 from modcore.backend import Capabilities
 from modcore.dynamics import ObstacleDynamics, RobotDynamics
 from modcore.errors import ModcoreError
+from modcore.options import declaration_problems
 from modcore.testing.harness import Subject
 from modcore.testing.suite import Check, make_check
 
@@ -43,7 +44,7 @@ def common_checks(subject: Subject) -> list[Check]:
 
 
 def check_declaration(subject: Subject) -> str:
-    """Declares a name, a description, its modules and its options, and can be made with its options."""
+    """Declares a name, a description, its modules and its options (each default in its domain), and can be made."""
     cls, problems = subject.cls, []
     name = getattr(cls, "name", None)
     if not isinstance(name, str) or not name or name != name.strip() or " " in name:
@@ -63,6 +64,7 @@ def check_declaration(subject: Subject) -> str:
         elif not isinstance(helps, Mapping) or set(helps) - set(defaults):
             extra = sorted(set(helps) - set(defaults)) if isinstance(helps, Mapping) else helps
             problems.append(f"`option_help` describes options that `option_defaults` lacks: {extra}")
+        problems += [f"`option_spec`: {fault}" for fault in declaration_problems(cls)]
     try:
         instance = subject.make()
     except ModcoreError as exc:
