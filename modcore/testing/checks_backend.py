@@ -18,7 +18,10 @@ What a backend is held to, beyond the optima:
   solution found by a greedy dive of side choices, every verified solution
   of that scene any backend returned in this process) nor above the
   reported objective; a gap of 0 needs a proof; the gap is
-  ``(objective - bound) / |objective|``;
+  ``(objective - bound) / |objective|``, reported with its bound; a limit
+  stop with no point found (:func:`no_solution_probe`, a system with no
+  solution) is ``no_solution``, and an answer without a point has no
+  objective and no gap; ``wall_seconds`` is the time ``solve()`` took;
 - *every declared feature exercised* -- indicator rows, lazy rows and cuts
   each through a probe encoding of this module that uses the feature, on a
   reference problem whose optimum is known; a warm start from a good
@@ -39,6 +42,7 @@ import dataclasses
 import functools
 import itertools
 import json
+import numbers
 import os
 import subprocess
 import sys
@@ -83,10 +87,16 @@ TIME_LIMIT = 2.0
 within ``1.1 * limit + 2`` s."""
 WARM_START_LIMIT = 2.0
 """The limit of the warm-started solves of the time-limit scene."""
+NO_SOLUTION_LIMIT = 1.0
+"""The limit of the solve of the no-solution probe (``threads = 1``)."""
 MIP_GAP = 0.25
 """The relative gap of the mip-gap check."""
 GAP_TIME_LIMIT = 12.0
 """The limit of the mip-gap check's solve; the backend must stop at the gap within half of it."""
+WALL_SHARE = 0.5
+"""``wall_seconds`` must be at least this share of the measured duration of ``solve()`` (minus ``WALL_SLACK``)."""
+WALL_SLACK = 0.1
+"""Seconds by which ``wall_seconds`` may differ from the measured duration beyond ``WALL_SHARE``."""
 SEED = 7
 """The seed of the two solves of the seed check."""
 SEED_PROBLEM = "fixed_obstacle"
@@ -111,7 +121,7 @@ def backend_checks(subject: Subject) -> list[Check]:
         make_check(check_respects_time_limit, "backend"),
     ]
     if caps.binary:
-        checks.append(make_check(check_reports_honest_bound, "backend"))
+        checks += [make_check(check_reports_honest_bound, "backend"), make_check(check_reports_no_incumbent, "backend")]
     checks += [
         make_check(check_honours_threads, "backend"),
         make_check(check_same_seed_same_answer, "backend"),
@@ -302,6 +312,10 @@ def _report_problems(outcome: BackendResult, actual: float | None, tol: float) -
                         "(a lower bound of a minimisation; check its sign)")
     if gap is not None and not gap >= 0:
         problems.append(f"gap {gap!r} must be >= 0")
+    if gap is not None and bound is None and not (outcome.status is Status.OPTIMAL and gap <= tol):
+        problems.append(f"reports gap {gap:.6g} ({outcome.status.value}) but no best_bound: the gap is "
+                        "(objective - bound) / |objective|, so report the bound it was computed from (or neither)")
+    problems += _field_problems(outcome)
     expected = relative_gap(objective, bound)
     if gap is not None and expected is not None and abs(gap - expected) > 1e-6 + 1e-3 * expected:
         problems.append(f"gap {gap:.6g} is not (objective - bound) / |objective| = {expected:.6g} "
@@ -312,6 +326,20 @@ def _report_problems(outcome: BackendResult, actual: float | None, tol: float) -
         if bound is not None and objective is not None and bound < objective - tol * max(1.0, abs(objective)):
             problems.append(f"reported optimal with best_bound {bound:.10g} below the objective {objective:.10g}: "
                             "a proven optimum has its bound at the objective (check the bound's sign)")
+    return problems
+
+
+def _field_problems(outcome: BackendResult) -> list[str]:
+    """What is ill-typed in a result's message, wall time and node count (the planner reports all three)."""
+    problems = []
+    if not isinstance(outcome.message, str):
+        problems.append(f"message must be a str (the solver's own status text, or ''), got {outcome.message!r}")
+    seconds = outcome.wall_seconds
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not 0 <= seconds < float("inf"):
+        problems.append(f"wall_seconds must be the seconds solve() took (a finite number >= 0), got {seconds!r}")
+    nodes = outcome.nodes
+    if nodes is not None and (isinstance(nodes, bool) or not isinstance(nodes, numbers.Integral) or nodes < 0):
+        problems.append(f"nodes must be None or a count >= 0, got {nodes!r}")
     return problems
 
 
@@ -333,8 +361,20 @@ def check_reports_consistent_objective(subject: Subject) -> str:
     return f"objective, bound, gap and status consistent on {checked} reference solves"
 
 
+def _claims_nothing(outcome: BackendResult) -> list[str]:
+    """What a result without a solution (``infeasible``, ``no_solution``) claims all the same: a point, J, a gap."""
+    problems = []
+    if outcome.x is not None:
+        problems.append("returns a solution vector")
+    if outcome.objective is not None:
+        problems.append(f"reports objective {outcome.objective!r}")
+    if outcome.gap is not None:
+        problems.append(f"reports gap {outcome.gap!r} (a gap is relative to an incumbent's objective: there is none)")
+    return problems
+
+
 def check_reports_infeasible(subject: Subject) -> str:
-    """Reports ``infeasible`` on a scene that has no solution."""
+    """Reports ``infeasible`` on a scene that has no solution, with no point, objective or gap."""
     ref = reference_problem("infeasible_walled_goal")
     solve = _solve(subject, ref.scene, SolveOptions(time_limit=REFERENCE_TIME_LIMIT))
     assert solve.outcome.status is Status.INFEASIBLE, (
@@ -342,6 +382,9 @@ def check_reports_infeasible(subject: Subject) -> str:
         f"backend reported {solve.describe()}; return Status.INFEASIBLE when the solver proves infeasibility "
         "(no_solution says only that none was found)"
     )
+    claims = _claims_nothing(solve.outcome) + _field_problems(solve.outcome)
+    assert not claims, (f"{ref.name}: reported infeasible, but " + "; ".join(claims)
+                        + " -- an infeasible model has no point, so x, objective and gap are None")
     return f"infeasible in {solve.seconds:.2f} s"
 
 
@@ -496,7 +539,11 @@ def known_solutions(scene: Scene) -> dict[str, float]:
 
 
 def check_respects_time_limit(subject: Subject, limit: float = TIME_LIMIT) -> str:
-    """Returns within ``1.1 x limit + 2`` s, as ``feasible`` (verified incumbent) or ``no_solution``, never ``optimal``."""
+    """Returns within ``1.1 x limit + 2`` s, as ``feasible`` (verified incumbent) or ``no_solution``, never ``optimal``.
+
+    ``wall_seconds`` must be the time ``solve()`` took: at least half of it
+    (set-up may be left out) and never more (the planner reports it).
+    """
     solve = _limit_solve(subject).solve
     allowed = 1.1 * limit + 2.0
     assert solve.seconds <= allowed, (
@@ -517,7 +564,27 @@ def check_respects_time_limit(subject: Subject, limit: float = TIME_LIMIT) -> st
         assert solve.trajectory is not None, f"reported {status.value} without a solution vector"
         rejected = _rejection(solve)
         assert rejected is None, f"the incumbent at the time limit: {rejected}"
-    return f"{status.value} after {solve.seconds:.2f} s (limit {limit:g} s)"
+    wall = _wall_time_problem(solve.outcome, solve.seconds)
+    assert wall is None, f"with time_limit = {limit:g} s: {wall}"
+    return (f"{status.value} after {solve.seconds:.2f} s (limit {limit:g} s), wall_seconds "
+            f"{solve.outcome.wall_seconds:.2f}")
+
+
+def _wall_time_problem(outcome: BackendResult, seconds: float) -> str | None:
+    """Why ``wall_seconds`` is not the time ``solve()`` took (``seconds``, measured around the call), or None.
+
+    The planner reports it as the solve time.  It may leave out the backend's
+    own set-up (at most half of the call) but can never exceed the call.
+    """
+    reported = outcome.wall_seconds
+    problems = _field_problems(dataclasses.replace(outcome, message="", nodes=None))
+    if problems:
+        return problems[0]
+    if not WALL_SHARE * seconds - WALL_SLACK <= reported <= seconds + WALL_SLACK:
+        return (f"reports wall_seconds = {reported:.3g} s, but solve() took {seconds:.2f} s (measured around the "
+                "call); report the wall time of solve() in seconds (the planner shows it as the solve time): "
+                "perf_counter() at the end minus at the start")
+    return None
 
 
 def check_reports_honest_bound(subject: Subject) -> str:
@@ -965,6 +1032,75 @@ def check_refuses_outside_capabilities(subject: Subject) -> str:
     return "; ".join(notes)
 
 
+# ---- a limit stop with nothing found -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NoSolutionProbe:
+    """A model with no solution that no solver proves so in seconds: the market split system itself.
+
+    ``a x = b`` for the 4 rows of 30 binaries of :class:`GapProbe` (no
+    slacks), minimising ``sum x``.  Its closest split misses ``b`` by
+    ``distance`` >= 1 (:func:`closest_split`), so there is no solution; the
+    LP relaxation has one deep in the tree, so branch and bound neither finds
+    a point nor proves infeasibility within a short limit (SCIP after 1 s:
+    no solution, bound 0).  The honest answers are ``no_solution``, or
+    ``infeasible`` from a backend that proves it.
+    """
+
+    model: MIQPModel
+    distance: float
+
+
+def no_solution_probe(rows: int = 4, columns: int = 30, seed: int = 1) -> NoSolutionProbe:
+    """The (cached) :class:`NoSolutionProbe`."""
+    return cached(("no_solution_probe", rows, columns, seed), lambda: _no_solution_probe(rows, columns, seed))
+
+
+def _no_solution_probe(rows: int, columns: int, seed: int) -> NoSolutionProbe:
+    a, b = _split_data(rows, columns, seed)
+    distance = closest_split(a, b)
+    assert distance >= 1, "suite error: the market split system of the no-solution probe has a solution"
+    model = MIQPModel("market_split_exact")
+    x = model.add_variables("x", columns, binary=True)
+    for i in range(rows):
+        model.add_rows(f"split_{i}", [(a[i, j], x[j]) for j in range(columns)], lower=b[i], upper=b[i])
+    model.add_linear(x, 1.0)
+    return NoSolutionProbe(model, distance)
+
+
+def check_reports_no_incumbent(subject: Subject, limit: float = NO_SOLUTION_LIMIT) -> str:
+    """Only if ``binary``: stopped by its limit with no point found, reports ``no_solution`` (or a proof), no point."""
+    probe = no_solution_probe()
+    start = time.perf_counter()
+    outcome = subject.make().solve(probe.model, SolveOptions(time_limit=limit, threads=1))
+    seconds = time.perf_counter() - start
+    what = (f"with time_limit = {limit:g} s on a market split system with no solution "
+            f"(modcore.testing.checks_backend.no_solution_probe: every 0/1 point misses it by {probe.distance:g} "
+            "or more; no solver proves that in seconds)")
+    assert isinstance(outcome, BackendResult), f"{what} it returned {type(outcome).__name__}, not a BackendResult"
+    status, problems = outcome.status, []
+    if seconds > 1.1 * limit + 2.0:
+        problems.append(f"it returned after {seconds:.2f} s (allowed {1.1 * limit + 2.0:.1f} s)")
+    if status in (Status.NO_SOLUTION, Status.INFEASIBLE):
+        problems += [f"it reported {status.value} but {claim}" for claim in _claims_nothing(outcome)]
+    elif status.has_solution and outcome.x is None:
+        problems.append(f"it reported {status.value} without a point: a limit stop with no incumbent is "
+                        "no_solution (feasible means a verified incumbent comes with it)")
+    elif status.has_solution:
+        x = np.asarray(outcome.x, float)
+        violation = probe.model.max_violation(x) if x.shape == (probe.model.n_variables,) else float("inf")
+        problems.append(f"it reported {status.value} with a point violating the model by {violation:.3g}; there is "
+                        "no solution, so a limit stop here is no_solution")
+    else:
+        problems.append(f"it reported {status.value} ({outcome.message}); a limit stop with nothing found is "
+                        "no_solution (error is a solver's failure)")
+    problems += _field_problems(outcome)
+    wall = _wall_time_problem(outcome, seconds)
+    if wall is not None:
+        problems.append(wall)
+    assert not problems, f"{what}: " + "; ".join(problems)
+    return f"{status.value} after {seconds:.2f} s (limit {limit:g} s), bound {outcome.best_bound}"
+
+
 # ---- mip_gap ---------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class GapProbe:
@@ -991,10 +1127,15 @@ def gap_probe(rows: int = 4, columns: int = 30, seed: int = 1, constant: float =
     return cached(("gap_probe", rows, columns, seed, constant), lambda: _gap_probe(rows, columns, seed, constant))
 
 
-def _gap_probe(rows: int, columns: int, seed: int, constant: float) -> GapProbe:
+def _split_data(rows: int, columns: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The market split instance: coefficients ``a`` in 0..99 ``(rows, columns)`` and ``b = floor(sum_j a_ij / 2)``."""
     rng = np.random.default_rng(seed)
     a = rng.integers(0, 100, size=(rows, columns)).astype(float)
-    b = np.floor(a.sum(axis=1) / 2)
+    return a, np.floor(a.sum(axis=1) / 2)
+
+
+def _gap_probe(rows: int, columns: int, seed: int, constant: float) -> GapProbe:
+    a, b = _split_data(rows, columns, seed)
     model = MIQPModel("market_split")
     x = model.add_variables("x", columns, binary=True)
     plus = model.add_variables("slack_plus", rows, 0.0)

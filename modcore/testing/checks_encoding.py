@@ -64,6 +64,8 @@ EXACT_REFERENCES = (*MULTI_OBSTACLE_REFERENCES, *ENCODING_PROBLEMS)
 """The references of ``check_exact_on_reference``, one check each (multi-obstacle and bug-exposing ones)."""
 COUNT_SCENE = "fig2_small"
 """The scene whose model the counting and well-formedness checks build."""
+EMPTY_COUNT_SCENE = "free_path"
+"""The scene without obstacles whose model the counting check builds too (its report must match: 0 if nothing)."""
 REUSE_SCENES = ("fig2_small", "corridor_small")
 """Encoded in turn by one instance for ``check_no_state_between_encodes``."""
 POINT_SCENES = ("large_m", "fig2_small", "mixed_sizes", "corridor_small", "one_obstacle", "fixed_obstacle",
@@ -293,25 +295,42 @@ def _built(scene: Scene, encoding: CollisionEncoding) -> BuiltModel:
     return build_model(scene, robot, reference_plugin("dynamics", "obstacle"), encoding)
 
 
-def check_reports_counts(subject: Subject) -> str:
-    """Its EncodingReport gives the binaries and rows it really added (and it adds some where obstacles are)."""
-    scene = reference_problem(COUNT_SCENE).scene
-    base, built = _built(scene, _NoSeparation()), _built(scene, subject.make())
+def _count_problems(scene_name: str, encoding: CollisionEncoding) -> tuple[list[str], EncodingReport | None, int]:
+    """What is wrong with the EncodingReport of ``encoding`` on ``scene_name``, the report, and the rows it added."""
+    scene = reference_problem(scene_name).scene
+    base, built = _built(scene, _NoSeparation()), _built(scene, encoding)
+    label = scene_name + ("" if scene.obstacles else " (no obstacle)")
     report = built.encoding_report
-    assert isinstance(report, EncodingReport), f"encode() must return an EncodingReport, got {type(report).__name__}"
+    if not isinstance(report, EncodingReport):
+        return [f"{label}: encode() must return an EncodingReport, got {type(report).__name__}"], None, 0
     added_binaries = built.model.n_binaries - base.model.n_binaries
     added_rows = built.model.n_rows - base.model.n_rows
-    assert added_rows > 0, (f"{COUNT_SCENE}: the encoding added no row, though obstacles stand in the robot's way: "
-                            "nothing to count, and nothing keeps the robot off them")
-    assert report.binaries == added_binaries, (
-        f"{COUNT_SCENE}: reports {report.binaries} binaries but added {added_binaries}; count what encode() adds"
-    )
-    assert report.rows == added_rows, (
-        f"{COUNT_SCENE}: reports {report.rows} rows but added {added_rows} (model.n_rows after minus before "
-        "encode(), every row group included)"
-    )
-    assert isinstance(report.details, dict), f"EncodingReport.details must be a dict, got {type(report.details).__name__}"
-    return f"{COUNT_SCENE}: {report.binaries} binaries, {report.rows} rows, details {sorted(report.details)}"
+    problems = []
+    if report.binaries != added_binaries:
+        problems.append(f"{label}: reports {report.binaries!r} binaries but added {added_binaries}; count what "
+                        "encode() adds")
+    if report.rows != added_rows:
+        problems.append(f"{label}: reports {report.rows!r} rows but added {added_rows} (model.n_rows after minus "
+                        "before encode(), every row group included)")
+    if not isinstance(report.details, dict):
+        problems.append(f"{label}: EncodingReport.details must be a dict, got {type(report.details).__name__}")
+    return problems, report, added_rows
+
+
+def check_reports_counts(subject: Subject) -> str:
+    """Its EncodingReport gives the binaries and rows it really added, with obstacles and without (0 if nothing)."""
+    problems, report, added_rows = _count_problems(COUNT_SCENE, subject.make())
+    assert report is None or added_rows > 0, (
+        f"{COUNT_SCENE}: the encoding added no row, though obstacles stand in the robot's way: nothing to count, "
+        "and nothing keeps the robot off them")
+    empty_problems, empty, _ = _count_problems(EMPTY_COUNT_SCENE, subject.make())
+    problems += empty_problems
+    assert not problems, "; ".join(problems) + (
+        " -- the planner and `modcore solve` report these counts; with no obstacle an encoding that adds nothing "
+        "reports EncodingReport(0, 0)" if empty_problems else "")
+    assert report is not None and empty is not None
+    return (f"{COUNT_SCENE}: {report.binaries} binaries, {report.rows} rows, details {sorted(report.details)}; "
+            f"{EMPTY_COUNT_SCENE}: {empty.binaries} binaries, {empty.rows} rows")
 
 
 def _cut_problems(model: MIQPModel, n_variables: int) -> list[str]:

@@ -17,7 +17,10 @@ import numpy as np
 
 from modcore.backend import BackendResult, Capabilities, SolveOptions, Status
 from modcore.model import MIQPModel, ObjectiveRows
-from modcore_plugins.scip import ScipBackend
+try:  # the layout by kind (issue 13)
+    from modcore_plugins.backends.scip import ScipBackend
+except ModuleNotFoundError:  # the flat layout before it
+    from modcore_plugins.scip import ScipBackend  # type: ignore[no-redef]
 
 
 class _ModelView:
@@ -378,6 +381,78 @@ class InfeasibleAsNoSolutionBackend(ScipBackend):
         if outcome.status is Status.INFEASIBLE:
             outcome.status = Status.NO_SOLUTION
         return outcome
+
+
+class GapZeroWhenProvenBackend(ScipBackend):
+    """Reports gap 0 whenever SCIP proved something ("proven, so no gap"), infeasibility included.
+
+    Must fail ``check_reports_infeasible``: an infeasible answer has no
+    incumbent, so no objective for a gap to be relative to (the planner would
+    show "gap 0 %" on an infeasible scene).  Optima are unaffected.
+    """
+
+    name = "broken_gap_zero_when_proven"
+    description = "broken on purpose: gap 0 on an infeasible answer"
+    must_fail = "check_reports_infeasible"
+
+    def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
+        outcome = super()._outcome(scip, model, variables, start)
+        if outcome.status in (Status.OPTIMAL, Status.INFEASIBLE):
+            outcome.gap = 0.0
+        return outcome
+
+
+class LimitStopAlwaysFeasibleBackend(ScipBackend):
+    """Maps every limit stop to ``feasible`` ("a limit stop is feasible", docs half read), incumbent or not.
+
+    Must fail ``check_reports_no_incumbent``: on the market split system,
+    which has no solution, SCIP stops at the limit with none, and the mutant
+    says ``feasible`` without a point.  Every scene where SCIP finds an
+    incumbent before its limit is unaffected.
+    """
+
+    name = "broken_limit_stop_always_feasible"
+    description = "broken on purpose: a limit stop without incumbent reported feasible"
+    must_fail = "check_reports_no_incumbent"
+
+    def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
+        outcome = super()._outcome(scip, model, variables, start)
+        if outcome.status is Status.NO_SOLUTION:
+            outcome.status = Status.FEASIBLE
+        return outcome
+
+
+class GapWithoutBoundBackend(ScipBackend):
+    """Reports SCIP's gap but never fills ``best_bound`` (the field left at its default None).
+
+    Must fail ``check_reports_honest_bound``: after the limit stop on the
+    time-limit scene it reports a gap of about 1 with no bound, so nobody can
+    check the gap against the bound (and the bound checks see nothing).
+    """
+
+    name = "broken_gap_without_bound"
+    description = "broken on purpose: a gap but no best_bound"
+    must_fail = "check_reports_honest_bound"
+
+    def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
+        outcome = super()._outcome(scip, model, variables, start)
+        outcome.best_bound = None
+        return outcome
+
+
+class ForgetsWallTimeBackend(ScipBackend):
+    """Never sets ``wall_seconds``: every result says the solve took 0 s (the field's default).
+
+    Must fail ``check_respects_time_limit``: the 2 s solve of the time-limit
+    scene reports 0 s, and the planner would show that as its solve time.
+    """
+
+    name = "broken_forgets_wall_time"
+    description = "broken on purpose: wall_seconds left at 0"
+    must_fail = "check_respects_time_limit"
+
+    def _outcome(self, scip: Any, model: MIQPModel, variables: list[Any], start: float) -> BackendResult:
+        return dataclasses.replace(super()._outcome(scip, model, variables, start), wall_seconds=0.0)
 
 
 class LooseGapDeclaredExactBackend(ScipBackend):

@@ -14,9 +14,14 @@ import numpy as np
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.encodings import SIDES, SideReach, add_tight_big_m, side_reach
 from modcore.model import MIQPModel
-from modcore_plugins.bigm import derived_big_m
-from modcore_plugins.bigm_tight import TightBigMEncoding
-from modcore_plugins.segment import SegmentEncoding
+try:  # the layout by kind (issue 13)
+    from modcore_plugins.encodings.bigm import derived_big_m
+    from modcore_plugins.encodings.bigm_tight import TightBigMEncoding
+    from modcore_plugins.encodings.segment import SegmentEncoding
+except ModuleNotFoundError:  # the flat layout before it
+    from modcore_plugins.bigm import derived_big_m  # type: ignore[no-redef]
+    from modcore_plugins.bigm_tight import TightBigMEncoding  # type: ignore[no-redef]
+    from modcore_plugins.segment import SegmentEncoding  # type: ignore[no-redef]
 
 
 class PaperBigM(CollisionEncoding):
@@ -362,6 +367,24 @@ class MiscountsRowsEncoding(PaperBigM):
 
     def report(self, binaries: int, rows: int, model: MIQPModel, big_m: float) -> EncodingReport:
         return EncodingReport(binaries, binaries, {"M": big_m})
+
+
+class NoneDetailsWithoutObstaclesEncoding(PaperBigM):
+    """With no obstacle it adds nothing and reports ``EncodingReport(0, 0, None)`` ("no details"), not a dict.
+
+    Right wherever obstacles are (fig2_small's report is exact); ``details``
+    is typed a dict (the planner copies it into ``Result.extra["encoding"]``),
+    so ``check_reports_counts``, which also counts on free_path, fails there.
+    """
+
+    name = "broken_none_details_without_obstacles"
+    description = "broken on purpose: details None when there is no obstacle"
+    must_fail = "check_reports_counts"
+
+    def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        if context.n_obstacles == 0 or len(context.steps) == 0:
+            return EncodingReport(0, 0, None)  # type: ignore[arg-type]
+        return self.encode_pairs(model, context)
 
 
 class SceneBoxBigMEncoding(PaperBigM):
