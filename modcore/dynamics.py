@@ -10,6 +10,9 @@ It also declares the continuous-time model its steps discretise,
 ``dx/dt = Ac x + Bc u`` (:meth:`LinearDynamics.continuous_matrices`), and how
 (``discretisation``: the exact zero-order hold by default), so that the
 conformance suite can integrate that model itself and compare.
+
+:func:`robot_position_bounds` reads the scene's box on the robot's position,
+for robot models' :meth:`RobotDynamics.state_bounds`.
 """
 
 from __future__ import annotations
@@ -101,6 +104,25 @@ class LinearDynamics(abc.ABC):
         """One step of the model: ``A x + B u``."""
         a, b = self.matrices(tau)
         return a @ np.asarray(state, float) + b @ np.asarray(control, float)
+
+
+def robot_position_bounds(robot: RobotSpec) -> tuple[list[float], list[float]]:
+    """The box the scene puts on the robot's position, as ``([x_lo, y_lo], [x_hi, y_hi])``.
+
+    Parameters
+    ----------
+    robot
+        The scene's robot; an axis missing from ``robot.bounds`` is unbounded.
+
+    Returns
+    -------
+    tuple of list of float
+        Lower and upper bounds of ``x`` and ``y`` (``-inf``/``inf`` where unbounded).
+    """
+    bounds = robot.bounds or {}
+    lo = [bounds.get(axis, (-INF, INF))[0] for axis in ("x", "y")]
+    hi = [bounds.get(axis, (-INF, INF))[1] for axis in ("x", "y")]
+    return lo, hi
 
 
 class RobotDynamics(LinearDynamics):

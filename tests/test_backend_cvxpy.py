@@ -15,7 +15,7 @@ from modcore.scene import ObstacleSpec, RobotSpec
 cvxpy = pytest.importorskip("cvxpy")
 pytest.importorskip("pyscipopt")
 
-from modcore_plugins.cvxpy_backend import SOLVER_PROFILES, _merge, installed_miqp_solvers  # noqa: E402
+from modcore_plugins.backends.cvxpy import SOLVER_PROFILES, _merge, installed_miqp_solvers  # noqa: E402
 
 LIMIT = 30.0
 

@@ -25,7 +25,7 @@ from modcore.testing import checks_for, run_checks
 from modcore.testing.checks_backend import closest_split, dive_solution, gap_probe, known_solutions
 from modcore.testing.references import stand_still_objective, time_limit_scene
 from modcore.verify import verify
-from modcore_plugins.scip import ScipBackend
+from modcore_plugins.backends.scip import ScipBackend
 
 
 def _names(plugin: object) -> set[str]:

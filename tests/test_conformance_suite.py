@@ -17,8 +17,8 @@ from modcore.plugin import build_registry, hookimpl, manager
 from modcore.testing import CheckOutcome, Subject, SuiteReport, checks_for, parametrize_with_checks, run_checks
 from modcore.testing.checks_common import known_features
 from modcore.testing.harness import as_subject
-from modcore_plugins.scip import ScipBackend
-from modcore_plugins.standard_dynamics import SingleIntegrator
+from modcore_plugins.backends.scip import ScipBackend
+from modcore_plugins.dynamics.single_integrator import SingleIntegrator
 
 MODCORE = Path(sys.executable).with_name("modcore")
 
@@ -75,7 +75,7 @@ def test_checks_are_chosen_by_kind_and_capabilities() -> None:
 
 
 def test_a_stricter_encoding_is_checked_for_soundness_not_exactness() -> None:
-    from modcore_plugins.bigm import BigMEncoding
+    from modcore_plugins.encodings.bigm import BigMEncoding
 
     class Stricter(BigMEncoding):
         name = "stricter_probe"
@@ -111,8 +111,8 @@ def test_name_lookup_needs_a_kind_when_ambiguous(extra_registry) -> None:  # typ
 STRICT_TEST_FILE = """
 from modcore.testing import parametrize_with_checks
 from modcore.backend import Capabilities
-from modcore_plugins.scip import ScipBackend
-from modcore_plugins.standard_dynamics import SingleIntegrator
+from modcore_plugins.backends.scip import ScipBackend
+from modcore_plugins.dynamics.single_integrator import SingleIntegrator
 
 
 class NeedsMissingModule(SingleIntegrator):

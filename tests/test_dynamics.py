@@ -22,7 +22,9 @@ from modcore.plugin import default_registry
 from modcore.testing import as_subject, checks_dynamics, checks_for, run_checks
 from modcore.testing.checks_dynamics import integrate_held_control, spec_model_of
 from modcore.testing.harness import registry_with
-from modcore_plugins.standard_dynamics import DoubleIntegrator, ObstacleModel, SingleIntegrator
+from modcore_plugins.dynamics.double_integrator import DoubleIntegrator
+from modcore_plugins.dynamics.obstacle import ObstacleModel
+from modcore_plugins.dynamics.single_integrator import SingleIntegrator
 
 
 def _dynamics(name: str):  # type: ignore[no-untyped-def]

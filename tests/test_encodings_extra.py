@@ -101,7 +101,7 @@ def _built(scene: Scene, encoding: str):  # type: ignore[no-untyped-def]
 
 def test_log2_codes_select_exactly_one_side() -> None:
     """For every number of sides and every code, exactly one side's row has no mismatch."""
-    from modcore_plugins.log2 import BITS, CODES, DONT_CARE
+    from modcore_plugins.encodings.log2 import BITS, CODES, DONT_CARE
 
     for count in (2, 3, 4):
         for code in itertools.product((0, 1), repeat=int(BITS[count])):
@@ -176,7 +176,7 @@ def test_double_integrator(encoding: str) -> None:
 
 
 def test_indicator_rows_and_requirement() -> None:
-    from modcore_plugins.indicator import IndicatorEncoding
+    from modcore_plugins.encodings.indicator import IndicatorEncoding
 
     assert IndicatorEncoding.requires == frozenset({"binary", "indicator"})
     built = _built(go_around_scene(), "indicator")
@@ -283,7 +283,7 @@ def test_scip_reports_its_root_bound() -> None:
 
 
 def test_segment_transitions() -> None:
-    from modcore_plugins.segment import transitions
+    from modcore_plugins.encodings.segment import transitions
 
     start, end, isolated = transitions(np.array([0, 1, 2, 5, 7, 8]))
     assert start.tolist() == [0, 1, 7] and end.tolist() == [1, 2, 8] and isolated.tolist() == [5]

@@ -34,7 +34,7 @@ from modcore.errors import ModcoreError
 from modcore.model import MIQPModel
 from modcore.testing.references import reference_problem
 
-PLUGINS = Path(__file__).resolve().parents[1] / "plugins" / "modcore_plugins"
+PLUGINS = Path(__file__).resolve().parents[1] / "plugins" / "modcore_plugins" / "encodings"
 ENCODINGS = ("bigm", "bigm_tight", "hull", "log2", "indicator", "segment", "lazy")
 
 # (x_lo, x_hi, y_lo, y_hi) of the three obstacles at the one step.

@@ -21,7 +21,7 @@ from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.planner import Planner
 from modcore.testing.references import reference_problem
-from modcore_plugins.hull import HullEncoding
+from modcore_plugins.encodings.hull import HullEncoding
 
 REL = 1e-4
 TIME_LIMIT = 60.0

@@ -1,7 +1,7 @@
 """The lazy encoding and SCIP's lazy-row constraint handler: same problem, same optimum, fewer rows.
 
 ``lazy`` writes its base's model with the separation rows marked lazy; the
-SCIP backend gives them to ``modcore_plugins.scip_lazy.LazyRowHandler``,
+SCIP backend gives them to ``modcore_plugins.backends.scip.lazy_rows.LazyRowHandler``,
 which adds them where the current solution violates them inside one branch
 and bound.  These tests check that the model is the base's, that every
 optimum equals the paper form's (``bigm``) and passes ``modcore.verify``,
@@ -233,7 +233,7 @@ def test_heuristic_incumbent_is_collision_free(name: str) -> None:
 @pytest.mark.solver
 def test_every_incumbent_on_the_way_is_collision_free(monkeypatch: pytest.MonkeyPatch) -> None:
     # Every solution SCIP stored during the solve, not only the last, satisfies all rows of the model.
-    from modcore_plugins import scip as scip_module
+    from modcore_plugins.backends.scip import backend as scip_module
 
     kept: list[np.ndarray] = []
     original = scip_module.ScipBackend._outcome
@@ -303,7 +303,7 @@ def test_locks_keep_presolve_from_fixing_a_variable_held_only_by_a_lazy_row(
     # min x^2 s.t. x + sign*y >= 5 (lazy), y in [-10, 10] with no cost and no other row: the optimum is
     # x = 0 with y = 5*sign.  Unlocked, dual fixing would fix y (zero cost, no locks) at 0 and force x
     # up to 5.  With strong dual reductions allowed, only the handler's locks prevent it.
-    from modcore_plugins import scip_lazy
+    from modcore_plugins.backends.scip import lazy_rows as scip_lazy
 
     if dual_reductions:
         monkeypatch.delitem(scip_lazy.SAFETY_PARAMETERS, "misc/allowstrongdualreds")
@@ -342,7 +342,7 @@ def test_symmetric_binaries_of_the_visible_model_are_not_broken() -> None:
 
 def test_repair_selects_the_rows_of_a_colliding_pair_only() -> None:
     pyscipopt = pytest.importorskip("pyscipopt")
-    from modcore_plugins.scip_lazy import LazyRowHandler
+    from modcore_plugins.backends.scip.lazy_rows import LazyRowHandler
 
     scene = make_scene(obstacles=(make_obstacle("A", (1.0, 0.0)), make_obstacle("B", (1.0, 0.8), radius=0.1)))
     built = _build(scene, "lazy", base="bigm")

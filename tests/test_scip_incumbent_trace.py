@@ -70,12 +70,12 @@ def test_lazy_rows_keep_the_trace() -> None:
 
 @pytest.mark.solver
 def test_a_failing_handler_does_not_break_the_solve(monkeypatch: pytest.MonkeyPatch) -> None:
-    from modcore_plugins import scip
+    from modcore_plugins.backends.scip import events
 
     def broken(self, model):  # type: ignore[no-untyped-def]
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(scip._IncumbentTrace, "record", broken)
+    monkeypatch.setattr(events.IncumbentTrace, "record", broken)
     result = _solve(one_obstacle().scene)
     assert result.status is Status.OPTIMAL, result.message
     # nothing was recorded on the way; the final incumbent is still reported
@@ -95,15 +95,15 @@ def test_planner_puts_the_trace_into_extra() -> None:
 
 
 def test_no_solution_gives_an_empty_trace() -> None:
-    from modcore_plugins.scip import _IncumbentTrace
+    from modcore_plugins.backends.scip.events import IncumbentTrace
 
-    details = _IncumbentTrace(0.0).details(None, None, 0.0, warm_start=True)
+    details = IncumbentTrace(0.0).details(None, None, 0.0, warm_start=True)
     assert details == {"incumbents": [], "first_incumbent_seconds": None, "first_incumbent_objective": None,
                        "first_incumbent_from_start": False}
 
 
 def test_long_traces_are_thinned_keeping_first_and_last() -> None:
-    from modcore_plugins.scip import MAX_TRACE, _thin
+    from modcore_plugins.backends.scip.events import MAX_TRACE, _thin
 
     points = [(0.01 * i, 1000.0 - i) for i in range(1000)]
     thinned = _thin(points, MAX_TRACE)

@@ -15,8 +15,8 @@ from modcore.errors import ConfigError, PluginError
 from modcore.plugin import hookimpl
 from modcore.plugin.manager import build_registry
 from modcore.slicing import split_transitions
-from modcore_plugins.receding import receding_schedule
-from modcore_plugins.scip import ScipBackend
+from modcore_plugins.strategies.sliced.receding import receding_schedule
+from modcore_plugins.backends.scip import ScipBackend
 
 from conftest import go_around_scene
 
@@ -168,7 +168,7 @@ def test_fig2_counterexample_exact_moves_c_sliced_moves_a_and_b(tmp_path, capsys
 
 def test_warmstart_keeps_the_sliced_answer_when_the_exact_solve_does_worse() -> None:
     """A backend may drop a MIP start it cannot complete: the strategy then returns the warm incumbent."""
-    from modcore_plugins.warmstart import _no_worse_than
+    from modcore_plugins.strategies.exact.capped import _no_worse_than
 
     scene = go_around_scene()
     warm = modcore.solve(scene, slices=2, time_limit=60)
@@ -210,7 +210,7 @@ class _ScriptedSolver:
 def test_warmstart_recaps_when_the_incumbent_cuts_the_budget_and_stops_at_the_proof() -> None:
     """Each round is capped at the incumbent's cost; a round stopped at ``stop_at`` starts another."""
     from modcore.cost_bounds import free_path_cost
-    from modcore_plugins.warmstart import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import WarmStartedExact
 
     scene = go_around_scene()
     warm = modcore.solve(scene, slices=2, time_limit=60)
@@ -252,7 +252,7 @@ def test_warmstart_takes_its_incumbent_from_cpsat_and_proves_it(source: str) -> 
 
 def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
     """No sliced incumbent (a window of m and of 2m slices timed out): the exact solve runs uncapped, cold."""
-    from modcore_plugins.warmstart import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import WarmStartedExact
 
     scene = go_around_scene()
     template = modcore.solve(scene, time_limit=60)
@@ -266,7 +266,7 @@ def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
 
 def test_warmstart_retries_the_uniform_pass_with_shorter_windows() -> None:
     """A window of m slices found nothing: 2m slices are tried before the exact solve goes cold."""
-    from modcore_plugins.warmstart import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import WarmStartedExact
 
     scene = go_around_scene()
     template = modcore.solve(scene, time_limit=60)
@@ -291,7 +291,7 @@ class _EncodingRecorder(_ScriptedSolver):
 
 def test_warmstart_two_phase_rounds_switch_encoding_for_the_last_round() -> None:
     """incumbent_encoding: improving rounds with it (under its share of the limit), the last with the configured one."""
-    from modcore_plugins.warmstart import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import WarmStartedExact
 
     scene = go_around_scene()
     warm = modcore.solve(scene, slices=2, time_limit=60)

@@ -30,8 +30,8 @@ def test_ipopt_option_file_is_written_once_with_the_workaround() -> None:
 
 def test_both_scip_routes_read_the_same_definitions() -> None:
     """The scip and cvxpy backends take SCIP's statuses and the Ipopt file from modcore.solver_support only."""
-    import modcore_plugins.cvxpy_backend as cvxpy_backend
-    import modcore_plugins.scip as scip
+    import modcore_plugins.backends.cvxpy as cvxpy_backend
+    import modcore_plugins.backends.scip.backend as scip
 
     assert scip.scip_verdict is scip_verdict and cvxpy_backend.scip_verdict is scip_verdict
     assert cvxpy_backend._scip_defaults() == {"scip_params": {"nlpi/ipopt/optfile": ipopt_option_file()}}

@@ -7,8 +7,8 @@ Usage (from anywhere, in the project's venv, with ``pip install 'mutmut>=3,<4'``
     python benchmarks/mutation/run.py TARGET 'NAME'...  # only these mutants (names or globs, see summary.md)
     python benchmarks/mutation/run.py TARGET --rev HEAD # the packages of a commit, not the working tree
 
-Why a work directory: mutmut names a mutant after its file's path (``plugins/modcore_plugins/bigm.py``
-would be module ``plugins.modcore_plugins.bigm``) and activates it only in the module of that
+Why a work directory: mutmut names a mutant after its file's path (``plugins/modcore_plugins/encodings/bigm.py``
+would be module ``plugins.modcore_plugins.encodings.bigm``) and activates it only in the module of that
 name, so it cannot run from the repository root, where the plugins live under ``plugins/``.
 ``build/mutation/TARGET/`` holds links ``modcore_plugins -> plugins/modcore_plugins`` (and
 ``modcore``), the target's ``[tool.mutmut]`` as its ``pyproject.toml``, and a ``tests/`` directory

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from modcore_plugins.bigm import BigMEncoding
-from modcore_plugins.scip import ScipBackend
-from modcore_plugins.standard_dynamics import SingleIntegrator
-from modcore_plugins.uniform import UniformSlicing
+from modcore_plugins.encodings.bigm import BigMEncoding
+from modcore_plugins.backends.scip import ScipBackend
+from modcore_plugins.dynamics.single_integrator import SingleIntegrator
+from modcore_plugins.strategies.sliced.uniform import UniformSlicing
 
 
 class SpacedNameSlicing(UniformSlicing):

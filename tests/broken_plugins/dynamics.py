@@ -10,7 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from modcore.scene import AXES, ObstacleSpec, RobotSpec
-from modcore_plugins.standard_dynamics import DoubleIntegrator, ObstacleModel, SingleIntegrator, _robot_position_bounds
+from modcore.dynamics import robot_position_bounds as _robot_position_bounds
+from modcore_plugins.dynamics.double_integrator import DoubleIntegrator
+from modcore_plugins.dynamics.obstacle import ObstacleModel
+from modcore_plugins.dynamics.single_integrator import SingleIntegrator
 
 INF = np.inf
 

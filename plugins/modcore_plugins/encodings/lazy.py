@@ -7,7 +7,7 @@ then flags the separation rows lazy through the model's public builder
 (:meth:`modcore.model.MIQPModel.set_lazy`).  The model is the
 base's, so every backend solves the same problem: one without lazy support
 adds all rows up front; the SCIP backend hands the lazy rows to a constraint
-handler (:mod:`modcore_plugins.scip_lazy`) that adds only those the current
+handler (:mod:`modcore_plugins.backends.scip.lazy_rows`) that adds only those the current
 solution violates, inside one branch and bound.
 
 The at-least-one-side rows (``sum xi <= c - 1``) stay eager: one short row
@@ -47,8 +47,8 @@ SEPARATION_SUFFIX = "_separation"
 
 def _base_class(name: str) -> type[CollisionEncoding]:
     """The encoding class of ``base``: the two big-M forms directly, any other from the registry."""
-    from modcore_plugins.bigm import BigMEncoding
-    from modcore_plugins.bigm_tight import TightBigMEncoding
+    from modcore_plugins.encodings.bigm import BigMEncoding
+    from modcore_plugins.encodings.bigm_tight import TightBigMEncoding
 
     built_in: dict[str, type[CollisionEncoding]] = {"bigm": BigMEncoding, "bigm-tight": TightBigMEncoding}
     if name in built_in:

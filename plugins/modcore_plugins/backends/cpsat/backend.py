@@ -82,20 +82,23 @@ from typing import Any
 import numpy as np
 
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
-from modcore.discretise import (
-    GridError,
-    GridMap,
-    IntegerRow,
-    build_grid_map,
-    integer_objective,
-    integer_row,
-    integer_rows,
-    row_indicator,
-)
+from modcore.discretise import GridError, GridMap, build_grid_map, integer_objective, integer_rows, row_indicator
 from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-from modcore.polish import polish
+
+from .pool_polish import polish_pool, until
+from .writer import (
+    BINARY_ROWS,
+    SQUARES,
+    add_hints,
+    add_objective,
+    add_row,
+    add_rows,
+    add_variables,
+    grid_point,
+    indicator_values,
+)
 
 DEFAULT_GRID = 0.05
 DEFAULT_OBSTACLE_VELOCITY_GRID = 0.02
@@ -110,9 +113,6 @@ big-M rows found the grid optima here 1.3-3x sooner than the default level 1 (an
 RELAXATION_SLACK = 1e-6
 """Relative amount taken off the relaxation's optimum (an interior-point value) before it is reported as a bound."""
 
-HINT_COMPLETION_SECONDS = 0.5
-"""Time for completing a partial warm start on the grid."""
-
 POLISH_RESERVE = 0.1
 """Fraction of the time left kept back from CP-SAT for the polish ..."""
 POLISH_RESERVE_MAX = 5.0
@@ -121,10 +121,6 @@ MAIN_SHARE = 0.8
 """Share of the time limit the first grid search gets when refinement rounds follow."""
 MIN_REFINE_SECONDS = 0.5
 """A refinement round starts only with this much time left."""
-
-SQUARES = ("multiplication", "table", "secants")
-BINARY_ROWS = ("linear", "enforce")
-
 
 class CpsatBackend(Backend):
     """MIQP on an integer grid through OR-Tools CP-SAT, polished by qpsolvers (not exact: see ``tolerance``)."""
@@ -206,7 +202,7 @@ class CpsatBackend(Backend):
         }
         bound = None
         if qp_backend is not None:
-            relaxed = qp_backend.solve(model.relaxed(), _until(options, deadline))
+            relaxed = qp_backend.solve(model.relaxed(), until(options, deadline))
             details["relaxation_status"] = relaxed.status.value
             if relaxed.status is Status.INFEASIBLE:
                 return BackendResult(Status.INFEASIBLE, wall_seconds=time.perf_counter() - start, details=details,
@@ -246,7 +242,7 @@ class CpsatBackend(Backend):
         details["grid_violation"] = model.max_violation(x)
         message = "CP-SAT " + ("optimal on the grid" if main.status == "OPTIMAL" else "feasible on the grid (stopped)")
         if qp_backend is not None:
-            best = self._polish_pool(model, main.pool, qp_backend, options, deadline, details)
+            best = polish_pool(model, main.pool, qp_backend, options, deadline, details)
             if best is not None and best.objective is not None and best.objective <= objective + 1e-9 * max(1.0, abs(objective)):
                 x, objective = best.x, best.objective
                 details["polished_objective"] = objective
@@ -289,12 +285,12 @@ class CpsatBackend(Backend):
         rows = integer_rows(model, gmap)
         objective = integer_objective(model, gmap)
         cp = cp_model.CpModel()
-        z = self._variables(cp, gmap, gmap.lo, gmap.hi)
-        enforced = self._add_rows(cp, model, gmap, rows, z)
-        self._add_objective(cp, gmap, objective, z)
+        z = add_variables(cp, gmap, gmap.lo, gmap.hi)
+        enforced = add_rows(cp, model, gmap, rows, z, self.options["binary_rows"] == "enforce")
+        add_objective(cp, gmap, objective, z, self.options["squares"])
         hinted = None
         if warm_start is not None:
-            hinted = self._add_hints(cp, model, gmap, z, warm_start, complete_hint)
+            hinted = add_hints(cp, model, gmap, z, warm_start, complete_hint)
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, seconds)
         code = solver.solve(cp)
@@ -302,7 +298,7 @@ class CpsatBackend(Backend):
         if code in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             response = solver.response_proto
             for values in [response.solution] + [extra.values for extra in response.additional_solutions]:
-                pool.append(_grid_point(gmap, values, model.n_variables))
+                pool.append(grid_point(gmap, values, model.n_variables))
             pool.sort(key=model.objective_value)
         from_warm_start = False
         if hinted is not None and (not pool or model.objective_value(hinted) < model.objective_value(pool[0])):
@@ -320,34 +316,6 @@ class CpsatBackend(Backend):
             enforced_rows=enforced,
             from_warm_start=from_warm_start,
         )
-
-    def _polish_pool(
-        self,
-        model: MIQPModel,
-        pool: list[np.ndarray],
-        qp_backend: Backend,
-        options: SolveOptions,
-        deadline: float | None,
-        details: dict[str, Any],
-    ) -> BackendResult | None:
-        """Polish the pool's solutions (best first, one per side choice); the best polished result."""
-        seen: set[bytes] = set()
-        best = None
-        for candidate in pool:
-            key = np.round(candidate[model.binary]).astype(np.int8).tobytes()
-            if key in seen:
-                continue
-            if seen and deadline is not None and time.perf_counter() > deadline:
-                break
-            seen.add(key)
-            polished = polish(model, candidate, qp_backend, _until(options, deadline))
-            if len(seen) == 1:
-                details["polish_status"], details["polish_message"] = polished.status.value, polished.message
-            if polished.status.has_solution and polished.objective is not None:
-                if best is None or polished.objective < best.objective:  # type: ignore[operator]
-                    best = polished
-        details["polished_side_choices"] = len(seen)
-        return best
 
     def _refine(
         self,
@@ -381,7 +349,7 @@ class CpsatBackend(Backend):
             found = self._grid_solve(model, gmap, options, seconds, x, complete_hint=False)
             if not found.pool:
                 break
-            best = self._polish_pool(model, found.pool, qp_backend, options, deadline, {})
+            best = polish_pool(model, found.pool, qp_backend, options, deadline, {})
             if best is None or best.objective is None or best.objective >= objective - 1e-9 * max(1.0, abs(objective)):
                 break
             x, objective = best.x, best.objective
@@ -391,115 +359,6 @@ class CpsatBackend(Backend):
         return x, objective, improved
 
     # ---- building --------------------------------------------------------------------------------
-    @staticmethod
-    def _variables(cp: Any, gmap: GridMap, lo: np.ndarray, hi: np.ndarray) -> list[Any]:
-        """One CP-SAT variable per model variable: a Boolean per free binary, else an integer in ``[lo, hi]``."""
-        return [
-            cp.new_bool_var(f"b{j}") if gmap.binary[j] and not gmap.fixed[j] else cp.new_int_var(int(lo[j]), int(hi[j]), f"z{j}")
-            for j in range(len(lo))
-        ]
-
-    def _add_rows(self, cp: Any, model: MIQPModel, gmap: GridMap, rows: list[IntegerRow], z: list[Any]) -> int:
-        """Add every integer row; returns how many single-binary rows were written with only_enforce_if."""
-        enforce = self.options["binary_rows"] == "enforce"
-        indicator, value = row_indicator(model), _indicator_values(model)
-        enforced = 0
-        for row in rows:
-            if indicator[row.row] >= 0:  # the model's own indicator rows: CP-SAT's enforcement literal
-                literal = z[indicator[row.row]] if value[row.row] == 1 else z[indicator[row.row]].Not()
-                _add_row(cp, z, row, literal)
-                continue
-            binaries = gmap.binary[row.cols]
-            if enforce and row.holds and binaries.sum() == 1 and (~binaries).any():
-                self._add_enforced(cp, model, gmap, row, z)
-                enforced += 1
-                continue
-            _add_row(cp, z, row)
-        return enforced
-
-    def _add_enforced(self, cp: Any, model: MIQPModel, gmap: GridMap, row: IntegerRow, z: list[Any]) -> None:
-        """``row`` with its single binary ``b``: the rest enforced under ``b = 0``, and under ``b = 1`` unless implied."""
-        a = model.A.tocsr()
-        begin, end = a.indptr[row.row], a.indptr[row.row + 1]
-        cols, coefs = a.indices[begin:end], a.data[begin:end]
-        is_binary = gmap.binary[cols] & ~gmap.fixed[cols]
-        b = int(cols[is_binary][0])
-        m = float(coefs[is_binary][0])
-        rest_cols, rest_coefs = cols[~is_binary], coefs[~is_binary]
-        lower, upper = model.row_lower[row.row], model.row_upper[row.row]
-        for value, literal in ((0.0, z[b].Not()), (1.0, z[b])):
-            branch = integer_row(gmap, row.row, rest_cols, rest_coefs, lower - m * value, upper - m * value)
-            expr = _weighted_sum(z, branch)
-            lo_act, hi_act = _activity(gmap, branch)
-            lower_side = branch.lower if branch.lower is not None and branch.lower > lo_act else None
-            upper_side = branch.upper if branch.upper is not None and branch.upper < hi_act else None
-            if lower_side is not None:
-                cp.add(expr >= lower_side).only_enforce_if(literal)
-            if upper_side is not None:
-                cp.add(expr <= upper_side).only_enforce_if(literal)
-
-    def _add_objective(self, cp: Any, gmap: GridMap, objective: Any, z: list[Any]) -> None:
-        terms = []
-        for j in np.flatnonzero(objective.square):
-            lo, hi = int(gmap.lo[j]), int(gmap.hi[j])
-            top = max(lo * lo, hi * hi)
-            bottom = 0 if lo <= 0 <= hi else min(lo * lo, hi * hi)
-            square = cp.new_int_var(bottom, top, f"sq{j}")
-            method = self.options["squares"]
-            if method == "multiplication":
-                cp.add_multiplication_equality(square, [z[j], z[j]])
-            elif method == "table":
-                index = cp.new_int_var(0, hi - lo, f"ix{j}")
-                cp.add(index == z[j] - lo)
-                cp.add_element(index, [k * k for k in range(lo, hi + 1)], square)
-            else:  # secants: z^2 = max over k of the chord through k and k+1, exact at integers
-                for k in range(lo, hi):
-                    cp.add(square >= (2 * k + 1) * z[j] - k * (k + 1))
-            terms.append((float(objective.square[j]), square))
-        for j in np.flatnonzero(objective.linear):
-            terms.append((float(objective.linear[j]), z[j]))
-        from ortools.sat.python import cp_model
-
-        cp.minimize(cp_model.LinearExpr.weighted_sum([v for _, v in terms], [c for c, _ in terms]) + objective.constant)
-
-    def _add_hints(
-        self, cp: Any, model: MIQPModel, gmap: GridMap, z: list[Any], warm_start: np.ndarray, complete: bool = True
-    ) -> np.ndarray | None:
-        """Hint CP-SAT with the warm start on the grid; returns it as a grid solution when it is one.
-
-        Values the start leaves open (NaN: the encoding's binaries) are
-        completed by a short CP-SAT solve with the given ones fixed, so that
-        CP-SAT gets a complete hint; the completed point is returned so that
-        the answer is never worse than the start.
-        """
-        from ortools.sat.python import cp_model
-
-        x0 = np.asarray(warm_start, float)
-        if x0.shape != (model.n_variables,):
-            raise ConfigError(f"backend 'cpsat': warm start has {x0.size} values, the model {model.n_variables}")
-        hint = gmap.to_z(x0)
-        given = np.isfinite(hint) & ~gmap.fixed
-        if not complete:
-            for j in np.flatnonzero(given):
-                cp.add_hint(z[j], int(hint[j]))
-            return None
-        completion = cp.clone()
-        fixed_vars = [completion.get_int_var_from_proto_index(z[j].index) for j in np.flatnonzero(given)]
-        for var, value in zip(fixed_vars, hint[given]):
-            completion.add(var == int(value))
-        completion.clear_objective()
-        solver = cp_model.CpSolver()
-        solver.parameters.max_time_in_seconds = HINT_COMPLETION_SECONDS
-        solver.parameters.num_workers = 1
-        if solver.solve(completion) in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-            values = np.array(list(solver.response_proto.solution), float)[: model.n_variables]
-            for j in np.flatnonzero(~gmap.fixed):
-                cp.add_hint(z[j], int(values[j]))
-            return _grid_point(gmap, values, model.n_variables)
-        for j in np.flatnonzero(given):
-            cp.add_hint(z[j], int(hint[j]))
-        return None
-
     def _set_parameters(self, solver: Any, options: SolveOptions, seconds: float | None) -> None:
         params = solver.parameters
         workers = self.options["num_workers"] or options.threads or 2
@@ -554,13 +413,13 @@ class CpsatBackend(Backend):
 
         cp = cp_model.CpModel()
         assert gmap.outer_lo is not None and gmap.outer_hi is not None
-        z = self._variables(cp, gmap, gmap.outer_lo, gmap.outer_hi)
-        indicator, value = row_indicator(model), _indicator_values(model)
+        z = add_variables(cp, gmap, gmap.outer_lo, gmap.outer_hi)
+        indicator, value = row_indicator(model), indicator_values(model)
         for row in integer_rows(model, gmap, outer=True):
             literal = None
             if indicator[row.row] >= 0:
                 literal = z[indicator[row.row]] if value[row.row] == 1 else z[indicator[row.row]].Not()
-            _add_row(cp, z, row, literal)
+            add_row(cp, z, row, literal)
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, _budget(deadline, 1.0))
         outcome = solver.solve(cp)
@@ -624,69 +483,12 @@ def _keep_start(model: MIQPModel, warm_start: np.ndarray | None, outcome: Backen
     )
 
 
-def _grid_point(gmap: GridMap, values: Any, n: int) -> np.ndarray:
-    """The model vector of CP-SAT's values (the first ``n`` are the model's variables)."""
-    x = gmap.to_x(np.array(list(values), float)[:n])
-    x[gmap.fixed] = gmap.offset[gmap.fixed]
-    return x
-
-
 def _budget(deadline: float | None, share: float) -> float | None:
     """Seconds for the next CP-SAT solve: ``share`` of what is left, less a reserve for the polish."""
     if deadline is None:
         return None
     left = deadline - time.perf_counter()
     return max(0.05, share * (left - min(POLISH_RESERVE_MAX, POLISH_RESERVE * max(left, 0.0))))
-
-
-def _until(options: SolveOptions, deadline: float | None) -> SolveOptions:
-    """``options`` with the time limit cut to what is left before ``deadline`` (at least a second)."""
-    if deadline is None:
-        return options
-    return dataclasses.replace(options, time_limit=max(1.0, deadline - time.perf_counter()))
-
-
-def _add_row(cp: Any, z: list[Any], row: IntegerRow, literal: Any = None) -> None:
-    """Add ``row`` (enforced by ``literal`` when given); a row that cannot hold forbids ``literal``."""
-    constant_fails = row.cols.size == 0 and (
-        (row.lower is not None and row.lower > 0) or (row.upper is not None and row.upper < 0)
-    )
-    if not row.holds or constant_fails:
-        cp.add_bool_or([] if literal is None else [literal.Not()])
-        return
-    if row.cols.size == 0:
-        return
-    expr = _weighted_sum(z, row)
-    sides = []
-    if row.lower is not None and row.upper is not None and row.lower == row.upper:
-        sides.append(expr == row.lower)
-    else:
-        if row.lower is not None:
-            sides.append(expr >= row.lower)
-        if row.upper is not None:
-            sides.append(expr <= row.upper)
-    for side in sides:
-        constraint = cp.add(side)
-        if literal is not None:
-            constraint.only_enforce_if(literal)
-
-
-def _indicator_values(model: MIQPModel) -> np.ndarray:
-    values = getattr(model, "row_indicator_value", None)
-    return np.zeros(model.n_rows) if values is None else np.round(np.asarray(values, float))
-
-
-def _weighted_sum(z: list[Any], row: IntegerRow) -> Any:
-    from ortools.sat.python import cp_model
-
-    return cp_model.LinearExpr.weighted_sum([z[int(j)] for j in row.cols], [int(c) for c in row.coefs])
-
-
-def _activity(gmap: GridMap, row: IntegerRow) -> tuple[float, float]:
-    """Smallest and largest value of the row's expression over the variables' domains."""
-    lo, hi = gmap.lo[row.cols].astype(float), gmap.hi[row.cols].astype(float)
-    c = row.coefs.astype(float)
-    return float(np.minimum(c * lo, c * hi).sum()), float(np.maximum(c * lo, c * hi).sum())
 
 
 @hookimpl

@@ -28,7 +28,7 @@ from modcore.plugin import hookimpl
 from modcore.result import Result
 from modcore.scene import Scene
 from modcore.slicing import SlicingStrategy, WindowSolver
-from modcore_plugins.uniform import solve_uniform
+from modcore_plugins.strategies.sliced.uniform import solve_uniform
 
 
 INCUMBENT_SOURCES = ("uniform", "cpsat", "both")

@@ -1,0 +1,1 @@
+"""Horizon strategies: ``sliced`` ones join windows, ``exact`` ones return the unsliced optimum."""
