@@ -12,6 +12,8 @@ from modcore.cli.common import EXIT_BAD_INPUT, EXIT_SOLVED
 __all__ = ["add_parser", "options_table", "run"]
 
 OPTION_HEADER = ("option", "type", "default", "domain", "help")
+MIN_HELP_WIDTH = 40
+"""Narrower than this beside the other columns, each option's help is printed under its row."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -103,11 +105,17 @@ def options_table(cls: type, indent: str = "", empty: bool = True, width: int | 
     widths = [max(len(r[i]) for r in [OPTION_HEADER, *rows]) for i in range(4)]
     lead = len(indent) + sum(widths) + 2 * 4
     total = width or max(100, shutil.get_terminal_size((120, 24)).columns)
-    room = max(30, total - lead)
+    beside = total - lead >= MIN_HELP_WIDTH  # else each help goes under its row, indented
     lines = []
     for row in [OPTION_HEADER, *rows]:
-        head = indent + "  ".join(c.ljust(w) for c, w in zip(row[:4], widths)) + "  "
-        wrapped = textwrap.wrap(row[4], room) or [""]
-        lines.append(head + wrapped[0])
-        lines += [" " * lead + more for more in wrapped[1:]]
+        head = indent + "  ".join(c.ljust(w) for c, w in zip(row[:4], widths))
+        if beside:
+            wrapped = textwrap.wrap(row[4], total - lead) or [""]
+            lines.append(head + "  " + wrapped[0])
+            lines += [" " * lead + more for more in wrapped[1:]]
+        else:
+            lines.append(head.rstrip())
+            if row is OPTION_HEADER:
+                continue
+            lines += [indent + "    " + more for more in textwrap.wrap(row[4], total - len(indent) - 4)]
     return lines
