@@ -166,6 +166,87 @@ def test_disabling_one_plugin_by_name(monkeypatch: pytest.MonkeyPatch) -> None:
         registry.get("backend", "scip")
 
 
+@pytest.mark.parametrize("spelling", ["bigm-tight", "bigm_tight", "scip, bigm-tight "])
+def test_disabling_takes_the_registered_name_in_either_spelling(monkeypatch: pytest.MonkeyPatch, spelling: str) -> None:
+    monkeypatch.setenv("MODCORE_DISABLE_PLUGINS", spelling)
+    registry = build_registry()
+    assert "bigm-tight" not in registry.names("encoding")
+    assert "bigm" in registry.names("encoding") and "hull" in registry.names("encoding")
+
+
+def test_disabling_an_old_alias_disables_the_plugin(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MODCORE_DISABLE_PLUGINS", "warmstart")
+    registry = build_registry()
+    assert "capped" not in registry.names("slicing") and "uniform" in registry.names("slicing")
+    with pytest.raises(PluginError, match="slicing 'warmstart' not found"):
+        registry.get("slicing", "warmstart")
+
+
+def test_disabling_a_name_registered_under_another_entry_point(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a third-party plugin (entry point "pack") registering two backends: one of them is disabled by its name
+    one = make_backend("pack-one", lambda m, o: BackendResult(Status.NO_SOLUTION))
+    two = make_backend("pack-two", lambda m, o: BackendResult(Status.NO_SOLUTION))
+
+    def register(registry: PluginRegistry) -> None:
+        registry.add_backend(one)
+        registry.add_backend(two)
+
+    monkeypatch.setenv("MODCORE_DISABLE_PLUGINS", "pack_one")
+    registry = build_registry(extra_plugins=[("pack", plugin_object(modcore_register_backends=register))])
+    assert "pack-one" not in registry.names("backend") and "pack-two" in registry.names("backend")
+
+
+def test_a_registered_name_is_found_in_either_spelling_and_by_its_alias() -> None:
+    registry = build_registry()
+    assert registry.get("encoding", "bigm_tight") is registry.get("encoding", "bigm-tight")
+    capped = registry.get("slicing", "capped")
+    assert registry.get("slicing", "warmstart") is capped
+    assert registry.canonical("slicing", "warmstart") == "capped"
+    assert "warmstart" not in registry.names("slicing")
+
+
+def test_an_alias_or_spelling_taken_twice_is_refused() -> None:
+    registry = PluginRegistry()
+    registry.source = "one"
+    old = make_backend("fresh", lambda m, o: BackendResult(Status.NO_SOLUTION))
+    old.aliases = ("stale",)
+    registry.add_backend(old)
+    registry.source = "two"
+    for name in ("stale", "fresh"):
+        with pytest.raises(PluginError, match=f"backend name '{name}' is taken twice"):
+            registry.add_backend(make_backend(name, lambda m, o: None))
+    hyphen = make_backend("my-backend", lambda m, o: None)
+    registry.add_backend(hyphen)
+    with pytest.raises(PluginError, match="backend name 'my_backend' is taken twice"):
+        registry.add_backend(make_backend("my_backend", lambda m, o: None))
+    # aliases are the class's own: a subclass under a new name does not inherit them
+    registry.add_backend(type("Child", (old,), {"name": "child"}))
+    assert registry.canonical("backend", "stale") == "fresh"
+    with pytest.raises(PluginError, match="not a tuple of names"):
+        registry.add_backend(type("Bad", (old,), {"name": "bad", "aliases": "stale"}))
+
+
+def test_one_name_per_built_in_plugin() -> None:
+    """Module (or subpackage) = entry point = registered name, ``-`` as ``_``: helpers live inside a backend's package."""
+    from pathlib import Path
+
+    from modcore.plugin.registry import plugin_id
+
+    root = Path(__file__).resolve().parents[1] / "plugins" / "modcore_plugins"
+    points = {ep.name: ep.value for ep in importlib.metadata.entry_points(group="modcore")
+              if ep.value.startswith("modcore_plugins.")}
+    registry = build_registry()
+    for entry in registry.all_entries():
+        if entry.cls.__module__.startswith("modcore_plugins."):
+            assert entry.source == plugin_id(entry.name), (entry.kind, entry.name, entry.source)
+            assert points[entry.source].rsplit(".", 1)[-1] == entry.source, points[entry.source]
+    modules = {path.stem for folder in ("backends", "encodings", "strategies/sliced", "strategies/exact", "dynamics")
+               for path in (root / folder).glob("*.py") if path.stem != "__init__"}
+    packages = {path.parent.name for path in (root / "backends").glob("*/__init__.py")}
+    assert modules | packages == set(points), "every module by kind is one plugin with an entry point of its name"
+    assert [p.name for p in root.glob("*.py")] == ["__init__.py"], "no plugin outside the folders by kind"
+
+
 def test_a_plugin_needing_a_missing_module_is_listed_unavailable() -> None:
     needy = make_backend("needy", lambda m, o: BackendResult(Status.NO_SOLUTION))
     needy.requires_modules = ("modcore_test_module_not_installed",)

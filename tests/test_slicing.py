@@ -11,7 +11,7 @@ import pytest
 
 import modcore
 from modcore.backend import Capabilities
-from modcore.errors import ConfigError, PluginError
+from modcore.errors import CapabilityError, ConfigError, PluginError
 from modcore.plugin import hookimpl
 from modcore.plugin.manager import build_registry
 from modcore.slicing import split_transitions
@@ -129,7 +129,8 @@ class _ColdPlugin:
 
 def test_warmstart_is_refused_for_a_backend_without_warm_start() -> None:
     registry = build_registry(extra_plugins=[("cold", _ColdPlugin())])
-    with pytest.raises(PluginError, match="needs a backend with warm start.*scip_cold"):
+    with pytest.raises(CapabilityError, match="needs warm starts, which backend 'scip_cold' does not declare; "
+                       "installed backends that do: .*scip"):
         modcore.Planner(modcore.SolveConfig(backend="scip_cold", slicing="warmstart"), registry)
 
 
@@ -210,7 +211,7 @@ class _ScriptedSolver:
 def test_warmstart_recaps_when_the_incumbent_cuts_the_budget_and_stops_at_the_proof() -> None:
     """Each round is capped at the incumbent's cost; a round stopped at ``stop_at`` starts another."""
     from modcore.cost_bounds import free_path_cost
-    from modcore_plugins.strategies.exact.capped import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import CappedExact
 
     scene = go_around_scene()
     warm = modcore.solve(scene, slices=2, time_limit=60)
@@ -218,19 +219,19 @@ def test_warmstart_recaps_when_the_incumbent_cuts_the_budget_and_stops_at_the_pr
     first_stop = free + 0.7 * (warm.objective - free)
     solver = _ScriptedSolver(scene, warm, [("feasible", first_stop - 1e-3), ("feasible", warm.objective * 10),
                                            ("optimal", 0.0)])
-    exact, rounds = WarmStartedExact(recap=0.3)._capped_rounds(scene, solver, warm, 0.0)
+    exact, rounds = CappedExact(recap=0.3)._capped_rounds(scene, solver, warm, 0.0)
     assert [c["cap"] for c in solver.calls] == [warm.objective, first_stop - 1e-3]
     assert solver.calls[0]["stop"] == pytest.approx(first_stop)
     # The second round did worse than its start and was not stopped early: the start is kept and the loop ends.
     assert len(rounds) == 2 and exact.objective == pytest.approx(first_stop - 1e-3)
     solver = _ScriptedSolver(scene, warm, [("optimal", warm.objective)])
-    exact, rounds = WarmStartedExact(recap=0.0)._capped_rounds(scene, solver, warm, 0.0)
+    exact, rounds = CappedExact(recap=0.0)._capped_rounds(scene, solver, warm, 0.0)
     assert solver.calls == [{"cap": warm.objective, "stop": None, "warm": warm.objective}]
     assert exact.status is modcore.Status.OPTIMAL and len(rounds) == 1
     from modcore.errors import ConfigError
 
     with pytest.raises(ConfigError, match="recap"):
-        WarmStartedExact(recap=1.0)
+        CappedExact(recap=1.0)
 
 
 @pytest.mark.parametrize("source", ["cpsat", "both"])
@@ -252,13 +253,13 @@ def test_warmstart_takes_its_incumbent_from_cpsat_and_proves_it(source: str) -> 
 
 def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
     """No sliced incumbent (a window of m and of 2m slices timed out): the exact solve runs uncapped, cold."""
-    from modcore_plugins.strategies.exact.capped import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import CappedExact
 
     scene = go_around_scene()
     template = modcore.solve(scene, time_limit=60)
     script = [("no_solution", None), ("no_solution", None), ("optimal", template.objective)]
     solver = _ScriptedSolver(scene, template, script)
-    result = WarmStartedExact().run(scene, 2, solver)
+    result = CappedExact().run(scene, 2, solver)
     assert result.status is modcore.Status.OPTIMAL
     assert solver.calls[-1] == {"cap": None, "stop": None, "warm": None}
     assert result.slicing["warm_start"]["uniform_status"] == "no_solution" and result.slicing["rounds"] == []
@@ -266,14 +267,14 @@ def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
 
 def test_warmstart_retries_the_uniform_pass_with_shorter_windows() -> None:
     """A window of m slices found nothing: 2m slices are tried before the exact solve goes cold."""
-    from modcore_plugins.strategies.exact.capped import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import CappedExact
 
     scene = go_around_scene()
     template = modcore.solve(scene, time_limit=60)
     # m = 2: the first window fails; 2m = 4 windows succeed (their results only need a trajectory), then exact.
     script = [("no_solution", None)] + [("optimal", template.objective)] * 5
     solver = _ScriptedSolver(scene, template, script)
-    result = WarmStartedExact(recap=0.0).run(scene, 2, solver)
+    result = CappedExact(recap=0.0).run(scene, 2, solver)
     assert result.slicing["warm_start"]["slices"] == 4
     assert solver.calls[-1]["cap"] is not None
 
@@ -291,13 +292,13 @@ class _EncodingRecorder(_ScriptedSolver):
 
 def test_warmstart_two_phase_rounds_switch_encoding_for_the_last_round() -> None:
     """incumbent_encoding: improving rounds with it (under its share of the limit), the last with the configured one."""
-    from modcore_plugins.strategies.exact.capped import WarmStartedExact
+    from modcore_plugins.strategies.exact.capped import CappedExact
 
     scene = go_around_scene()
     warm = modcore.solve(scene, slices=2, time_limit=60)
     solver = _EncodingRecorder(scene, warm, [("feasible", warm.objective * 0.999), ("optimal", warm.objective * 0.99)])
     solver.time_limit = 100.0
-    strategy = WarmStartedExact(incumbent_encoding="bigm-tight", incumbent_share=0.4, recap=0.0)
+    strategy = CappedExact(incumbent_encoding="bigm-tight", incumbent_share=0.4, recap=0.0)
     exact, rounds = strategy._two_phase_rounds(scene, solver, warm, time.perf_counter())
     assert [c["encoding"] for c in solver.calls] == ["bigm-tight", None]
     assert solver.calls[0]["limit"] <= 40.0 + 1e-6 and solver.calls[1]["limit"] > 40.0
@@ -306,4 +307,4 @@ def test_warmstart_two_phase_rounds_switch_encoding_for_the_last_round() -> None
     from modcore.errors import ConfigError
 
     with pytest.raises(ConfigError, match="incumbent_share"):
-        WarmStartedExact(incumbent_share=1.0)
+        CappedExact(incumbent_share=1.0)

@@ -2,8 +2,11 @@
 
 Built-in plugins load exactly like third-party ones.  A plugin that fails to
 import, or whose hook raises, is recorded as broken and the rest go on.
-``MODCORE_DISABLE_PLUGINS`` (comma-separated entry-point names, or ``*``)
-keeps plugins out.
+``MODCORE_DISABLE_PLUGINS`` (comma-separated registered names, either
+spelling -- ``bigm-tight`` or ``bigm_tight`` -- an old alias, or ``*``) keeps
+plugins out: an entry point of that name (:func:`~modcore.plugin.registry.plugin_id`)
+is not even imported, and a class registered under that name by any other
+plugin is dropped.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import pluggy
 
 from modcore.errors import PluginError
 from modcore.plugin import spec
-from modcore.plugin.registry import BrokenPlugin, PluginRegistry
+from modcore.plugin.registry import BrokenPlugin, PluginRegistry, plugin_id
 
 ENTRY_POINT_GROUP = "modcore"
 DISABLE_ENV = "MODCORE_DISABLE_PLUGINS"
@@ -31,9 +34,9 @@ _default: PluginRegistry | None = None
 
 
 def disabled_plugins() -> set[str]:
-    """Entry-point names disabled through ``MODCORE_DISABLE_PLUGINS``."""
+    """The plugins disabled through ``MODCORE_DISABLE_PLUGINS``, as :func:`plugin_id` (``*``: all)."""
     raw = os.environ.get(DISABLE_ENV, "")
-    return {part.strip() for part in raw.split(",") if part.strip()}
+    return {plugin_id(part) for part in raw.split(",") if part.strip()}
 
 
 def make_plugin_manager() -> pluggy.PluginManager:
@@ -55,7 +58,7 @@ def build_registry(extra_plugins: Iterable[tuple[str, object]] = (), load_entry_
     plugins: list[tuple[str, object]] = []
     if load_entry_points and "*" not in disabled:
         for ep in sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-            if ep.name in disabled or any(name == ep.name for name, _ in plugins):
+            if plugin_id(ep.name) in disabled or any(name == ep.name for name, _ in plugins):
                 continue
             try:
                 plugins.append((ep.name, ep.load()))
@@ -81,6 +84,8 @@ def build_registry(extra_plugins: Iterable[tuple[str, object]] = (), load_entry_
             except Exception as exc:  # noqa: BLE001
                 registry.broken.append(BrokenPlugin(name, f"hook {hook} raised {type(exc).__name__}: {exc}"))
     registry.source = "<direct>"
+    if load_entry_points and disabled and "*" not in disabled:
+        registry.remove(disabled)  # a name registered by a plugin whose entry point is named otherwise
     return registry
 
 

@@ -1,4 +1,11 @@
-"""The registry that plugins add their classes to, by kind and by unique name."""
+"""The registry that plugins add their classes to, by kind and by unique name.
+
+One name per plugin: a class registers ``name`` (e.g. ``bigm-tight``); its
+module and entry point are :func:`plugin_id` of it (``bigm_tight``), the one
+place where ``-`` and ``_`` are mapped.  Lookups accept either spelling, and
+the names a class lists in ``aliases`` (old names kept so that existing
+configs keep working, e.g. ``warmstart`` for ``capped``).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +16,22 @@ from typing import Any
 from modcore.errors import PluginError
 
 KINDS = ("backend", "encoding", "slicing", "dynamics")
+
+
+def plugin_id(name: str) -> str:
+    """The module and entry-point form of a registered name: ``-`` as ``_`` (``bigm-tight`` -> ``bigm_tight``).
+
+    Parameters
+    ----------
+    name
+        A registered plugin name, an alias, or an entry-point name (either spelling).
+
+    Returns
+    -------
+    str
+        The name with every ``-`` replaced by ``_``; two names with the same id name the same plugin.
+    """
+    return name.strip().replace("-", "_")
 
 
 @dataclass(frozen=True)
@@ -31,6 +54,12 @@ class PluginEntry:
     def available(self) -> bool:
         """True when the class can be used here."""
         return self.availability()[0]
+
+
+def _aliases(cls: type) -> tuple[str, ...]:
+    """The old names a plugin class answers to: ``aliases`` set on the class itself (a subclass does not inherit them)."""
+    aliases = vars(cls).get("aliases", ())
+    return tuple(aliases) if isinstance(aliases, (tuple, list)) else ()
 
 
 def _module_installed(module: str) -> bool:
@@ -92,13 +121,44 @@ class PluginRegistry:
         if getattr(cls, "__abstractmethods__", None):
             missing = ", ".join(sorted(cls.__abstractmethods__))
             raise PluginError(f"plugin {self.source!r}: {kind} {name!r} does not implement {missing}")
-        taken = self.entries[kind].get(name)
-        if taken is not None:
-            raise PluginError(
-                f"{kind} name {name!r} is taken twice: by plugin {taken.source!r} ({taken.cls.__module__}."
-                f"{taken.cls.__qualname__}) and by plugin {self.source!r} ({cls.__module__}.{cls.__qualname__})"
-            )
+        aliases = vars(cls).get("aliases", ())
+        if isinstance(aliases, str) or not all(isinstance(a, str) and a for a in aliases):
+            raise PluginError(f"plugin {self.source!r}: {kind} {name!r} has aliases {aliases!r}, not a tuple of names")
+        for spelling in (name, *aliases):
+            held = self.canonical(kind, spelling)
+            if held is not None:
+                taken = self.entries[kind][held]
+                raise PluginError(
+                    f"{kind} name {spelling!r} is taken twice: by plugin {taken.source!r} ({taken.cls.__module__}."
+                    f"{taken.cls.__qualname__}, {held!r}) and by plugin {self.source!r} "
+                    f"({cls.__module__}.{cls.__qualname__}, {name!r})"
+                )
         self.entries[kind][name] = PluginEntry(kind, name, cls, self.source)
+
+    def canonical(self, kind: str, name: str) -> str | None:
+        """The registered name that ``name`` (either spelling, or an alias) stands for; None when none."""
+        if name in self.entries[kind]:
+            return name
+        wanted = plugin_id(name)
+        for registered, entry in self.entries[kind].items():
+            if wanted in {plugin_id(s) for s in (registered, *_aliases(entry.cls))}:
+                return registered
+        return None
+
+    def find(self, kind: str, name: str) -> PluginEntry | None:
+        """The entry ``name`` (either spelling, or an alias) stands for, available or not; None when none."""
+        registered = self.canonical(kind, name)
+        return None if registered is None else self.entries[kind][registered]
+
+    def remove(self, names: set[str]) -> list[PluginEntry]:
+        """Drop every entry whose name or an alias has the :func:`plugin_id` of one of ``names``; those dropped."""
+        ids = {plugin_id(n) for n in names}
+        dropped = []
+        for kind in KINDS:
+            for registered, entry in list(self.entries[kind].items()):
+                if ids & {plugin_id(s) for s in (registered, *_aliases(entry.cls))}:
+                    dropped.append(self.entries[kind].pop(registered))
+        return dropped
 
     def names(self, kind: str, available_only: bool = False) -> list[str]:
         """Registered names of one kind, sorted."""
@@ -106,13 +166,13 @@ class PluginRegistry:
 
     def get(self, kind: str, name: str) -> type:
         """The class registered as ``name``; PluginError naming the alternatives otherwise."""
-        entry = self.entries[kind].get(name)
+        entry = self.find(kind, name)
         if entry is None:
             installed = ", ".join(self.names(kind)) or "none"
             raise PluginError(f"{kind} {name!r} not found; installed: {installed}")
         ok, why = entry.availability()
         if not ok:
-            others = ", ".join(n for n in self.names(kind, available_only=True) if n != name) or "none"
+            others = ", ".join(n for n in self.names(kind, available_only=True) if n != entry.name) or "none"
             raise PluginError(f"{kind} {name!r} is unavailable ({why}); available: {others}")
         return entry.cls
 

@@ -87,13 +87,13 @@ def as_subject(plugin: Any, kind: str | None = None, registry: PluginRegistry | 
         return plugin
     if isinstance(plugin, str):
         registry = registry or default_registry()
-        kinds = [k for k in (KINDS if kind is None else (kind,)) if plugin in registry.entries[k]]
+        kinds = [k for k in (KINDS if kind is None else (kind,)) if registry.find(k, plugin) is not None]
         if not kinds:
             known = ", ".join(f"{e.kind} {e.name}" for e in registry.all_entries()) or "none"
             raise LookupError(f"no plugin named {plugin!r}{'' if kind is None else f' of kind {kind}'}; installed: {known}")
         if len(kinds) > 1:
             raise LookupError(f"{plugin!r} names a plugin of several kinds ({', '.join(kinds)}); say which (kind=...)")
-        return Subject(kinds[0], registry.entries[kinds[0]][plugin].cls)
+        return Subject(kinds[0], registry.find(kinds[0], plugin).cls)  # type: ignore[union-attr]
     if isinstance(plugin, type):
         return Subject(kind or kind_of(plugin), plugin)
     options = dict(getattr(plugin, "options", {}) or {})

@@ -1,4 +1,8 @@
-"""QP backend via qpsolvers: solves a neutral model without free binaries (the QP polish).
+"""QP backend via qpsolvers: solves a neutral model without free binaries.
+
+It is the backend the polish (:mod:`modcore.polish`: a solution's binaries
+fixed, the continuous QP re-solved), relaxation bounds and probing run; it
+polishes nothing itself.
 
 The model's two-sided rows ``l <= Ax <= u`` become qpsolvers' ``A x = b``
 (rows with ``l == u``) and ``G x <= h`` (each finite side of the others);
@@ -49,7 +53,7 @@ class QpsolversBackend(Backend):
     """Convex QP through any qpsolvers solver; needs every binary fixed (``lb == ub``)."""
 
     name = "qpsolvers"
-    description = "convex QP (binaries fixed) through qpsolvers: the QP polish (clarabel, highs, osqp, ...)"
+    description = "convex QP (every binary fixed) through qpsolvers, run by the polish (clarabel, highs, osqp, ...)"
     capabilities = Capabilities(binary=False, quadratic_objective=True, warm_start=False, exact=True)
     requires_modules = ("qpsolvers",)
     option_defaults = {"solver": "clarabel", "solver_options": {}}

@@ -1,4 +1,10 @@
-"""Exact solve warm-started from uniform slicing.
+"""The ``capped`` strategy (exact): an incumbent first, then exact solves capped at its cost.
+
+Registered as ``capped``, its module ``strategies/exact/capped.py``; the old
+name ``warmstart`` is an alias (configs, commands and benchmark matrices that
+name it keep working).  "Warm start" means only the MIP start an exact solve
+is handed (``SolveOptions.warm_start``); this strategy makes one from its
+incumbent, and its name says what it adds: the cost cap.
 
 Uniform slicing (``m`` slices, ``--slices`` or the option ``slices``; ``2m``
 on half the share again if a window finds nothing) runs first on a share of
@@ -36,10 +42,12 @@ CPSAT_DEFAULT_SECONDS = 30.0
 """CP-SAT's time for an incumbent when the solve has no time limit."""
 
 
-class WarmStartedExact(SlicingStrategy):
-    """Uniform slicing for an incumbent, then the exact solve from it."""
+class CappedExact(SlicingStrategy):
+    """An incumbent (uniform slicing or CP-SAT), then exact solves warm-started from it, capped at its cost."""
 
-    name = "warmstart"
+    name = "capped"
+    aliases = ("warmstart",)
+    """The old name, still accepted wherever a strategy is named (``--slicing warmstart``)."""
     description = "exact solves capped at an incumbent's cost (uniform slicing or CP-SAT), re-capped as it improves"
     needs_warm_start = True
     exact = True
@@ -233,4 +241,4 @@ def _no_worse_than(exact: Result, warm: Result) -> Result:
 @hookimpl
 def modcore_register_slicings(registry) -> None:  # type: ignore[no-untyped-def]
     """Register the warm-started exact strategy."""
-    registry.add_slicing(WarmStartedExact)
+    registry.add_slicing(CappedExact)
