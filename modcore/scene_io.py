@@ -7,7 +7,6 @@ Every fault is one :class:`~modcore.errors.SceneError` naming file and key.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 from typing import Any, Collection, Mapping

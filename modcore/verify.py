@@ -79,7 +79,6 @@ def verify(
     failures = report.failures
     robot = np.asarray(result.robot, float)
     controls = np.asarray(result.controls, float)
-    T = scene.horizon
     if not _shapes_ok(scene, result, robot, controls, dynamics, failures):
         report.ok = False
         return report

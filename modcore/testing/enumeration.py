@@ -44,8 +44,6 @@ SEPARATION_TOLERANCE = 1e-6
 SIDES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))
 """(axis, sign) of the half-plane ``sign * (robot - obstacle)[axis] >= R``: right, left, above, below."""
 
-SIDE_NAMES = ("right", "left", "above", "below")
-
 
 @dataclass(frozen=True)
 class SpecModel:

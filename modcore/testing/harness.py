@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping, TypeVar
 
 import numpy as np
 
-from modcore.backend import Backend, BackendResult, SolveOptions, Status, check_capabilities
+from modcore.backend import Backend, BackendResult, SolveOptions, check_capabilities
 from modcore.dynamics import OBSTACLE_MODEL, LinearDynamics, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionEncoding
 from modcore.formulation import BuiltModel, Trajectory, build_model
@@ -234,8 +234,3 @@ def clear_cache() -> None:
 def relative_error(value: float, expected: float) -> float:
     """``|value - expected| / max(|expected|, 1e-9)``."""
     return abs(value - expected) / max(abs(expected), 1e-9)
-
-
-def status_is(solve: Solve, *statuses: Status) -> bool:
-    """True when the backend's status is one of ``statuses``."""
-    return solve.outcome.status in statuses

@@ -379,10 +379,14 @@ class CvxpyBackend(Backend):
 
 
 def _square_groups(model: MIQPModel, weights: np.ndarray, mode: str) -> list[np.ndarray]:
-    """Indices of the squared terms, grouped: one group per model block (``blocks``), one in all, or all apart."""
+    """Indices of the squared terms, grouped: one group per model block (``blocks``), else one group of all.
+
+    ``separable`` and ``sum_squares`` take the one group; they differ in how the caller writes it
+    (one square per term, or one sum of squares).
+    """
     used = np.flatnonzero(weights)
     if mode in ("separable", "sum_squares"):
-        return [used] if mode == "separable" else [used]
+        return [used]
     groups = []
     taken = np.zeros(model.n_variables, bool)
     for index in model.blocks.values():
