@@ -17,7 +17,7 @@ markdown has two tables per scene:
   is marked ``MISMATCH`` and listed at the end.
 * "anytime": at 10, 30, 60, 120 s (up to the limit) the best incumbent of each
   exact configuration by then (from SCIP's incumbent trace,
-  ``extra.backend.incumbents``; without one only the first and the final
+  ``extra.anytime.incumbents``; without one only the first and the final
   incumbent are known), next to the best uniform-m objective whose whole solve
   took no longer.
 
@@ -153,10 +153,10 @@ def _get(data: Mapping[str, Any], dotted: str) -> Any:
 FIELDS = {
     "status": "status", "objective": "objective", "best_bound": "best_bound", "mip_gap": "mip_gap",
     "wall": "solve_seconds", "binaries": "model.binaries", "rows": "model.rows",
-    "build_seconds": "model.build_seconds", "nodes": "extra.nodes", "root_bound": "extra.backend.root_bound",
-    "first_incumbent_seconds": "extra.backend.first_incumbent_seconds",
-    "first_incumbent_objective": "extra.backend.first_incumbent_objective",
-    "incumbents": "extra.backend.incumbents", "verified": "verification.ok", "warm_start": "slicing.warm_start",
+    "build_seconds": "model.build_seconds", "nodes": "extra.nodes", "root_bound": "extra.anytime.root_bound",
+    "first_incumbent_seconds": "extra.anytime.first_incumbent_seconds",
+    "first_incumbent_objective": "extra.anytime.first_incumbent_objective",
+    "incumbents": "extra.anytime.incumbents", "verified": "verification.ok", "warm_start": "slicing.warm_start",
     "message": "message",
 }
 """What a run keeps from its result JSON: our name -> dotted key (missing -> None)."""

@@ -104,6 +104,14 @@ class BackendResult:
     ``x`` is the incumbent (None without one), ``objective`` its value as the
     backend saw it, ``best_bound`` the proven lower bound, ``gap`` the relative
     gap ``(objective - bound) / |objective|``.
+
+    The anytime fields, filled by a backend that knows them (empty/None
+    otherwise, never guessed): ``incumbents`` is the trace of improving
+    incumbents as ``(seconds since the backend's solve started, objective)``,
+    in time order, the last one ``objective``; ``root_bound`` is the lower
+    bound proven at the root node.  :attr:`first_incumbent_seconds` and
+    :attr:`first_incumbent_objective` are read off the trace.  ``details``
+    holds backend-specific extras only (JSON-serialisable).
     """
 
     status: Status
@@ -114,7 +122,28 @@ class BackendResult:
     wall_seconds: float = 0.0
     message: str = ""
     nodes: int | None = None
+    incumbents: list[tuple[float, float]] = field(default_factory=list)
+    root_bound: float | None = None
     details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def first_incumbent_seconds(self) -> float | None:
+        """Seconds from the start of the solve to the first incumbent of the trace; None without a trace."""
+        return self.incumbents[0][0] if self.incumbents else None
+
+    @property
+    def first_incumbent_objective(self) -> float | None:
+        """Objective of the first incumbent of the trace; None without a trace."""
+        return self.incumbents[0][1] if self.incumbents else None
+
+    def anytime(self) -> dict[str, Any]:
+        """The anytime fields as JSON data (``Result.extra["anytime"]``): trace, root bound, first incumbent."""
+        return {
+            "incumbents": [[float(t), float(v)] for t, v in self.incumbents],
+            "root_bound": self.root_bound,
+            "first_incumbent_seconds": self.first_incumbent_seconds,
+            "first_incumbent_objective": self.first_incumbent_objective,
+        }
 
 
 class Backend(Configurable, abc.ABC):

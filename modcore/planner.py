@@ -6,13 +6,21 @@ before dispatch, and runs the strategy, which calls :meth:`Planner.solve_window`
 for each exact sub-solve.  Every result with a solution, each window and the
 joined one, goes through :func:`modcore.verify.verify`; one that fails is
 reported as ``error`` with its arrays dropped, never as a success.
+
+Window events: :meth:`Planner.add_window_listener` registers a callable run
+after each verified window with ``(scene, result, outcome)`` (and optionally
+one run as each window starts), so a harness watches a solve without
+subclassing the Planner.  A window's anytime data (the backend's incumbent
+trace, root bound and first incumbent, :class:`~modcore.backend.BackendResult`)
+is copied to ``result.extra["anytime"]``; ``result.extra["backend"]`` holds the
+backend's own ``details``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -32,12 +40,22 @@ from modcore.verify import verify
 from modcore.warm_start import complete_warm_start, warm_start_vector
 
 
+WindowListener = Callable[[Scene, Result, BackendResult], None]
+"""A window listener (:meth:`Planner.add_window_listener`): the window's scene, its verified result, the backend's outcome."""
+
+WindowStartListener = Callable[[Scene], None]
+"""Called with a window's scene as it starts (:meth:`Planner.add_window_listener`'s ``before``)."""
+
 PROBE_SECONDS_WITHOUT_LIMIT = 60.0
 """The budget probing takes a share of when the solve has no time limit."""
 
 
 class Planner:
-    """Solves scenes with the plugins named by a :class:`~modcore.config.SolveConfig`."""
+    """Solves scenes with the plugins named by a :class:`~modcore.config.SolveConfig`.
+
+    Observe the windows of a solve with :meth:`add_window_listener`
+    (``planner.add_window_listener(lambda scene, result, outcome: ...)``).
+    """
 
     def __init__(self, config: SolveConfig | None = None, registry: PluginRegistry | None = None) -> None:
         self.config = config or SolveConfig()
@@ -48,6 +66,7 @@ class Planner:
         self.obstacle_dynamics: ObstacleDynamics = self._obstacle_model(self.config.obstacle_model)
         self._other_backends: dict[str, Backend] = {}
         self._other_encodings: dict[str, CollisionEncoding] = {}
+        self._window_listeners: list[tuple[WindowListener | None, WindowStartListener | None]] = []
         self.polisher: Backend | None = (
             self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
         )
@@ -161,6 +180,9 @@ class Planner:
         ``encoding`` names another encoding for this solve (options: the
         config's only if it is the configured one).
         """
+        for _, before in self._window_listeners:
+            if before is not None:
+                before(scene)
         dynamics = self.robot_dynamics(scene)
         solver_backend = self._backend_named(backend)
         solver_encoding = self._encoding_named(encoding)
@@ -214,6 +236,8 @@ class Planner:
         )
         if backend_result.details:
             result.extra["backend"] = backend_result.details
+        if backend_result.incumbents or backend_result.root_bound is not None:
+            result.extra["anytime"] = backend_result.anytime()
         if backend_result.nodes is not None:
             result.extra["nodes"] = backend_result.nodes
         if polish_record is not None:
@@ -235,7 +259,32 @@ class Planner:
                 if backend_result.objective is not None and result.objective is not None:
                     result.extra["backend_objective"] = backend_result.objective
         self._verify_into(scene, result, dynamics)
+        for listener, _ in self._window_listeners:
+            if listener is not None:
+                listener(scene, result, backend_result)
         return result
+
+    def add_window_listener(self, listener: WindowListener | None = None, *,
+                            before: WindowStartListener | None = None) -> None:
+        """Call ``listener(scene, result, outcome)`` after each window, ``before(scene)`` as each starts.
+
+        Parameters
+        ----------
+        listener
+            Called at the end of every :meth:`solve_window` (each window of a
+            sliced solve, an unsliced solve's one, a strategy's extra solves
+            and ``compare_exact``'s reference solve) with the window's scene,
+            its verified :class:`~modcore.result.Result` and the backend's
+            :class:`~modcore.backend.BackendResult` (with a polish applied).
+        before
+            Called with the window's scene before it is built and solved.
+
+        Listeners run in the order they were added, in the solving thread;
+        an exception from one propagates (a listener must not hide a bug).
+        """
+        if listener is None and before is None:
+            raise TypeError("add_window_listener needs a listener, a before listener, or both")
+        self._window_listeners.append((listener, before))
 
     def _probe(self, built: BuiltModel, cap: float, limit: float | None) -> tuple[BuiltModel, dict[str, Any]]:
         """``built`` with the binaries fixed that the relaxation capped at ``cap`` rules out."""

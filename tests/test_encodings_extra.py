@@ -275,7 +275,7 @@ def test_fix_binaries_of_an_indicator_model_gives_the_same_optimum() -> None:
 @pytest.mark.solver
 def test_scip_reports_its_root_bound() -> None:
     result = solved("go_around", "bigm")
-    root = result.extra["backend"]["root_bound"]
+    root = result.extra["anytime"]["root_bound"]
     assert root is not None and root <= result.objective + 1e-6
 
 

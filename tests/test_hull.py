@@ -48,8 +48,8 @@ def test_hull_keeps_the_reference_optimum_and_raises_the_root_bound(name: str) -
     hull = _planner("hull").solve(reference.scene)
     assert hull.status.value == "optimal" and hull.verification["ok"]
     assert hull.objective == pytest.approx(reference.objective, rel=REL)
-    root_tight = tight.extra["backend"]["root_bound"]
-    root_hull = hull.extra["backend"]["root_bound"]
+    root_tight = tight.extra["anytime"]["root_bound"]
+    root_hull = hull.extra["anytime"]["root_bound"]
     assert root_hull >= root_tight - 1e-6
     assert root_hull <= reference.objective * (1 + REL)
 
@@ -91,8 +91,8 @@ def test_hull_cuts_lift_the_relaxation_for_one_obstacle() -> None:
     lifted = conic_relaxation(built.model)
     assert (lifted - plain) / (reference.objective - plain) > 0.1
     assert lifted <= reference.objective * (1 + REL)
-    scip_root = _planner("hull").solve(reference.scene).extra["backend"]["root_bound"]
-    tight_root = _planner("bigm-tight").solve(reference.scene).extra["backend"]["root_bound"]
+    scip_root = _planner("hull").solve(reference.scene).extra["anytime"]["root_bound"]
+    tight_root = _planner("bigm-tight").solve(reference.scene).extra["anytime"]["root_bound"]
     assert scip_root > tight_root + 0.05
 
 
@@ -211,7 +211,7 @@ def test_capped_hull_with_passages_keeps_the_optimum(name: str) -> None:
     result = planner.solve_window(reference.scene, objective_cap=cap)
     assert result.status.value == "optimal" and result.verification["ok"]
     assert result.objective == pytest.approx(reference.objective, rel=REL)
-    assert result.extra["backend"]["root_bound"] <= reference.objective * (1 + REL)
+    assert result.extra["anytime"]["root_bound"] <= reference.objective * (1 + REL)
 
 
 def test_passages_found_and_raise_the_capped_root_bound() -> None:
@@ -224,7 +224,7 @@ def test_passages_found_and_raise_the_capped_root_bound() -> None:
     without = _planner("hull", passage=False).solve_window(reference.scene, objective_cap=cap)
     assert with_passages.model["encoding"]["passages"] >= 3
     assert without.model["encoding"]["passages"] == 0
-    assert with_passages.extra["backend"]["root_bound"] > without.extra["backend"]["root_bound"] + 1e-3
+    assert with_passages.extra["anytime"]["root_bound"] > without.extra["anytime"]["root_bound"] + 1e-3
     assert with_passages.objective == pytest.approx(reference.objective, rel=REL)
 
 

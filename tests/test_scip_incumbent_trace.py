@@ -1,4 +1,4 @@
-"""SCIP's incumbent trace: ``details["incumbents"]`` and the first-incumbent keys (anytime curves)."""
+"""SCIP's anytime fields: ``BackendResult.incumbents``, ``root_bound`` and the first incumbent (anytime curves)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,10 @@ pytest.importorskip("pyscipopt")
 
 LIMIT = 5.0
 """Seconds per solve: one_obstacle is proved in about a second; fig2_small may stop at the limit."""
-KEYS = {"incumbents", "first_incumbent_seconds", "first_incumbent_objective", "first_incumbent_from_start"}
+KEYS = {"incumbents", "root_bound", "first_incumbent_seconds", "first_incumbent_objective"}
+"""The keys of ``Result.extra["anytime"]``."""
+UNDECLARED = {"incumbents", "root_bound", "first_incumbent_seconds", "first_incumbent_objective"}
+"""Keys that are typed fields now, not ``details``."""
 
 
 def _solve(scene, encoding: str = "bigm", warm: bool = False, **backend_options):  # type: ignore[no-untyped-def]
@@ -27,21 +30,25 @@ def _solve(scene, encoding: str = "bigm", warm: bool = False, **backend_options)
     return backend.solve(built.model, SolveOptions(time_limit=LIMIT, warm_start=start))
 
 
-def _check_trace(result: BackendResult) -> list[list[float]]:
+def _check_trace(result: BackendResult) -> list[tuple[float, float]]:
     assert result.status.has_solution, result.message
-    assert KEYS <= set(result.details)
-    trace = result.details["incumbents"]
+    assert not UNDECLARED & set(result.details), sorted(result.details)
+    assert "first_incumbent_from_start" in result.details
+    trace = result.incumbents
     assert trace, "no incumbent recorded"
     times = [t for t, _ in trace]
     values = [v for _, v in trace]
     assert all(b >= a for a, b in zip(times, times[1:])), times
     assert all(b <= a for a, b in zip(values, values[1:])), values
     assert values[-1] == pytest.approx(result.objective, rel=1e-6)
-    assert 0.0 <= result.details["first_incumbent_seconds"] <= result.wall_seconds
-    assert result.details["first_incumbent_seconds"] == times[0]
-    assert result.details["first_incumbent_objective"] == values[0]
+    assert result.first_incumbent_seconds is not None
+    assert 0.0 <= result.first_incumbent_seconds <= result.wall_seconds
+    assert result.first_incumbent_seconds == times[0]
+    assert result.first_incumbent_objective == values[0]
+    assert result.root_bound is not None and result.root_bound <= result.objective + 1e-6 * max(1.0, abs(result.objective))
     assert len(trace) <= 200
-    json.dumps(result.details)  # the trace goes into the result's JSON
+    json.dumps(result.anytime())  # the trace goes into the result's JSON
+    json.dumps(result.details)
     return trace
 
 
@@ -87,19 +94,24 @@ def test_a_failing_handler_does_not_break_the_solve(monkeypatch: pytest.MonkeyPa
 def test_planner_puts_the_trace_into_extra() -> None:
     scene = one_obstacle().scene
     result = Planner(SolveConfig()).solve_window(scene, time_limit=LIMIT)
-    backend = result.extra["backend"]
-    assert KEYS <= set(backend) and backend["incumbents"]
-    assert backend["incumbents"][-1][1] == pytest.approx(result.extra["backend_objective"], rel=1e-6)
+    anytime = result.extra["anytime"]
+    assert set(anytime) == KEYS and anytime["incumbents"]
+    assert not UNDECLARED & set(result.extra["backend"])
+    assert anytime["incumbents"][-1][1] == pytest.approx(result.extra["backend_objective"], rel=1e-6)
+    assert anytime["first_incumbent_seconds"] == anytime["incumbents"][0][0]
     data = json.loads(result.to_json())
-    assert data["extra"]["backend"]["incumbents"] == backend["incumbents"]
+    assert data["extra"]["anytime"] == anytime
 
 
 def test_no_solution_gives_an_empty_trace() -> None:
     from modcore_plugins.backends.scip.events import IncumbentTrace
 
-    details = IncumbentTrace(0.0).details(None, None, 0.0, warm_start=True)
-    assert details == {"incumbents": [], "first_incumbent_seconds": None, "first_incumbent_objective": None,
-                       "first_incumbent_from_start": False}
+    incumbents, from_start = IncumbentTrace(0.0).finish(None, None, 0.0, warm_start=True)
+    assert incumbents == [] and from_start is False
+    empty = BackendResult(Status.NO_SOLUTION)
+    assert empty.first_incumbent_seconds is None and empty.first_incumbent_objective is None
+    assert empty.anytime() == {"incumbents": [], "root_bound": None, "first_incumbent_seconds": None,
+                               "first_incumbent_objective": None}
 
 
 def test_long_traces_are_thinned_keeping_first_and_last() -> None:

@@ -25,6 +25,7 @@ import traceback
 import zlib
 from typing import Any, Callable
 
+from modcore.backend import BackendResult
 from modcore.bench.machine import machine_info
 from modcore.bench.matrix import Cell, load_cell_scene
 from modcore.config import SolveConfig
@@ -76,7 +77,9 @@ def run_cell(cell_data: dict[str, Any], send: Callable[[dict[str, Any]], None]) 
             time_limit=cell.time_limit, mip_gap=cell.mip_gap, seed=cell.seed, threads=cell.threads,
             backend_options=dict(cell.backend_options), slicing_options=dict(cell.slicing_options),
         )
-        planner = _ReportingPlanner(config, state, send)
+        planner = Planner(config)
+        reporter = _WindowReporter(config.slices, state, send)
+        planner.add_window_listener(reporter.finished, before=reporter.started)
         for module in type(planner.backend).requires_modules:  # import the solver before the clock starts
             importlib.import_module(module)
         state["phase"] = "solving"
@@ -96,9 +99,9 @@ def run_cell(cell_data: dict[str, Any], send: Callable[[dict[str, Any]], None]) 
         "solve_seconds": result.solve_seconds,
         "wall_seconds": wall,
         "cpu_seconds": cpu,
-        "variables": planner.model_size.get("variables"),
-        "binaries": planner.model_size.get("binaries"),
-        "rows": planner.model_size.get("rows"),
+        "variables": reporter.model_size.get("variables"),
+        "binaries": reporter.model_size.get("binaries"),
+        "rows": reporter.model_size.get("rows"),
         "moved": len(result.moved_obstacles(threshold=0.01)) if result.has_solution else None,
         "displacement": _total_displacement(result) if result.has_solution else None,
         "nodes": result.extra.get("nodes"),
@@ -114,28 +117,32 @@ def _total_displacement(result: Any) -> float:
     return float(sum((d[0] ** 2 + d[1] ** 2) ** 0.5 for d in result.displacements.values()))
 
 
-class _ReportingPlanner(Planner):
-    """A Planner that reports each window's outcome and keeps the largest window's model size."""
+class _WindowReporter:
+    """Reports each window's start and outcome to the parent and keeps the largest window's model size.
 
-    def __init__(self, config: SolveConfig, state: dict[str, Any], send: Callable[[dict[str, Any]], None]) -> None:
-        super().__init__(config)
-        self._state, self._send, self._windows = state, send, 0
+    Its :meth:`started` and :meth:`finished` are the Planner's window
+    listeners (:meth:`~modcore.planner.Planner.add_window_listener`).
+    """
+
+    def __init__(self, slices: int, state: dict[str, Any], send: Callable[[dict[str, Any]], None]) -> None:
+        self.slices, self.state, self.send, self.windows = slices, state, send, 0
         self.model_size: dict[str, Any] = {}
 
-    def solve_window(self, scene: Scene, time_limit: float | None = None, warm_start: Result | None = None,
-                     **options: Any) -> Result:
-        self._windows += 1
-        m = self.config.slices
-        self._state["phase"] = (f"solving window {self._windows}/{m}" if self._windows <= m
-                                else f"solving window {self._windows}") if m > 1 or self._windows > 1 else "exact solve"
-        self._send({"event": "phase", "phase": self._state["phase"]})
-        result = super().solve_window(scene, time_limit=time_limit, warm_start=warm_start, **options)
+    def started(self, scene: Scene) -> None:
+        """Count the window and send its phase (``solving window k/m`` or ``exact solve``)."""
+        self.windows += 1
+        k, m = self.windows, self.slices
+        self.state["phase"] = (f"solving window {k}/{m}" if k <= m else f"solving window {k}") \
+            if m > 1 or k > 1 else "exact solve"
+        self.send({"event": "phase", "phase": self.state["phase"]})
+
+    def finished(self, scene: Scene, result: Result, outcome: BackendResult) -> None:
+        """Keep the model size of the window with most binaries; send the window's status and objective."""
         if (result.model.get("binaries") or -1) > (self.model_size.get("binaries") or -1):
             self.model_size = {k: result.model.get(k) for k in ("variables", "binaries", "rows")}
-        self._send({"event": "window", "index": self._windows, "of": m, "status": result.status.value,
-                    "objective": result.objective, "best_bound": result.best_bound,
-                    "seconds": result.solve_seconds})
-        return result
+        self.send({"event": "window", "index": self.windows, "of": self.slices, "status": result.status.value,
+                   "objective": result.objective, "best_bound": result.best_bound,
+                   "seconds": result.solve_seconds})
 
 
 def main() -> int:

@@ -54,7 +54,9 @@ what CP-SAT minimised), ``polished_objective``, ``cpsat_status``,
 a bound of the grid problem, a *restriction* of the model, so it bounds
 nothing of the model: ``best_bound`` is instead the optimum of the model's
 continuous relaxation (binaries in [0, 1], one QP), valid if weak, and the
-gap is taken against it.  The status is at best ``feasible``: optimal on the
+gap is taken against it (it is also ``root_bound``; there is no
+``incumbents`` trace: CP-SAT's incumbents are grid points, the model's
+incumbent exists only once polished).  The status is at best ``feasible``: optimal on the
 grid proves nothing about the continuous problem.  No grid solution is
 ``no_solution``, unless the relaxation is infeasible or CP-SAT proves the
 *outer* grid model infeasible -- every row widened by half a cell per term,
@@ -231,6 +233,7 @@ class CpsatBackend(Backend):
             return BackendResult(
                 Status.NO_SOLUTION if stopped else Status.ERROR,
                 best_bound=bound,
+                root_bound=bound,
                 wall_seconds=time.perf_counter() - start,
                 message="CP-SAT stopped (time limit) without a grid solution" if stopped
                 else f"CP-SAT status {main.status}: {main.info}",
@@ -261,6 +264,7 @@ class CpsatBackend(Backend):
             # The bound given is the continuous relaxation's optimum, a valid (if weak) one.
             best_bound=bound,
             gap=relative_gap(objective, bound),
+            root_bound=bound,  # the continuous relaxation is the root's bound; no incumbent trace (grid points)
             wall_seconds=time.perf_counter() - start,
             message=message + "; continuous optimality not proven",
             details=details,

@@ -73,9 +73,10 @@ class ScipBackend(Backend):
         optimize_at = time.perf_counter()
         scip.optimize()
         outcome = self._outcome(scip, model, variables, start)
-        outcome.details["root_bound"] = root.value(scip)
-        outcome.details.update(trace.details(scip, outcome.objective, optimize_at - start,
-                                             options.warm_start is not None))
+        outcome.root_bound = root.value(scip)
+        outcome.incumbents, from_start = trace.finish(scip, outcome.objective, optimize_at - start,
+                                                      options.warm_start is not None)
+        outcome.details["first_incumbent_from_start"] = from_start
         if lazy is not None:
             outcome.details["lazy"] = lazy.stats.as_dict()
         if completion is not None:

@@ -1,8 +1,8 @@
 """SCIP's event handlers of the backend: the root node's dual bound and the incumbent trace.
 
 :class:`RootBound` keeps the best dual bound seen at a solved root node
-(``details["root_bound"]``); :class:`IncumbentTrace` records each new
-incumbent with its time (``details["incumbents"]``, the anytime curve).
+(``BackendResult.root_bound``); :class:`IncumbentTrace` records each new
+incumbent with its time (``BackendResult.incumbents``, the anytime curve).
 pyscipopt is imported only when a handler is installed.
 """
 
@@ -22,7 +22,7 @@ def _finite_bound(value: float) -> float | None:
 
 
 class RootBound:
-    """Records SCIP's dual bound each time a root node is solved (``details["root_bound"]``).
+    """Records SCIP's dual bound each time a root node is solved (``BackendResult.root_bound``).
 
     ``getDualboundRoot`` alone is lost after a restart (it reads 1e20 then),
     so an event handler on NODESOLVED keeps the best bound seen at depth 0;
@@ -70,11 +70,11 @@ _PRE_SOLVING_STAGES = frozenset({"PROBLEM", "TRANSFORMED", "INITPRESOLVE", "PRES
 completed here (heuristic ``completesol``)."""
 
 MAX_TRACE = 200
-"""At most this many incumbents are kept in ``details["incumbents"]`` (first, last and a thinned middle)."""
+"""At most this many incumbents are kept in ``BackendResult.incumbents`` (first, last and a thinned middle)."""
 
 
 class IncumbentTrace:
-    """Records each new incumbent during the solve (``details["incumbents"]``, the anytime curve).
+    """Records each new incumbent during the solve (``BackendResult.incumbents``, the anytime curve).
 
     An event handler on BESTSOLFOUND notes ``(seconds since the backend's
     start, objective)``; the objective is ``getSolObjVal`` of the best
@@ -131,8 +131,12 @@ class IncumbentTrace:
             self.first_stage = str(scip.getStageName())
         self.points.append((seconds, objective))
 
-    def details(self, scip: Any, objective: float | None, optimize_offset: float, warm_start: bool) -> dict[str, Any]:
-        """``incumbents``, ``first_incumbent_seconds/objective/from_start`` for ``BackendResult.details``.
+    def finish(self, scip: Any, objective: float | None, optimize_offset: float,
+               warm_start: bool) -> tuple[list[tuple[float, float]], bool]:
+        """The trace for ``BackendResult.incumbents``, and whether its first point is the warm start.
+
+        The flag goes to ``details["first_incumbent_from_start"]`` (SCIP's
+        stage of the first incumbent tells it; other backends do not know).
 
         When SCIP reports a final incumbent the handler did not see (or one
         better than its last), it is appended at the time SCIP found it, so
@@ -153,16 +157,10 @@ class IncumbentTrace:
             points = []
         from_start = bool(warm_start and points and self.points and points[0] == self.points[0]
                           and self.first_stage in _PRE_SOLVING_STAGES)
-        incumbents = [[round(t, 6), _significant(v)] for t, v in _thin(points, MAX_TRACE)]
+        incumbents = [(round(t, 6), _significant(v)) for t, v in _thin(points, MAX_TRACE)]
         if incumbents and objective is not None:
-            incumbents[-1][1] = float(objective)  # exactly the reported value
-        first = incumbents[0] if incumbents else None
-        return {
-            "incumbents": incumbents,
-            "first_incumbent_seconds": None if first is None else first[0],
-            "first_incumbent_objective": None if first is None else first[1],
-            "first_incumbent_from_start": from_start,
-        }
+            incumbents[-1] = (incumbents[-1][0], float(objective))  # exactly the reported value
+        return incumbents, from_start
 
 
 def _same(a: float, b: float) -> bool:
