@@ -15,8 +15,9 @@ plugin, the option, the domain and the value.  ``option_defaults`` and
 only those (the older form) keeps working: its options are typed by their
 defaults and have no domain.  ``modcore plugins NAME`` prints the table.
 
-Public names: :class:`Option`, :class:`Configurable`, :func:`declared_options`,
-:func:`declaration_problems`.
+Public names: :class:`Option`, :class:`Configurable` (with its ``registry`` and
+:meth:`~Configurable.plugin_class`, how a plugin finds the plugins it uses),
+:func:`declared_options`, :func:`declaration_problems`.
 """
 
 from __future__ import annotations
@@ -301,6 +302,15 @@ class Configurable:
     options are in ``self.options``.  ``option_defaults`` and ``option_help`` are
     derived from ``option_spec``; a plugin may still declare them instead (its
     options then have their defaults' types and no domain).
+
+    ``Plugin(registry=..., **options)``: the :class:`~modcore.planner.Planner`
+    passes its registry to every plugin it makes (an option cannot be named
+    ``registry``).  A plugin that uses others -- an encoding over a base
+    encoding, a backend with a polish backend, a strategy over another
+    strategy -- looks them up with :meth:`plugin_class`, never in the
+    process-wide registry, so a test's registry and ``MODCORE_DISABLE_PLUGINS``
+    hold; a subclass's ``__init__`` takes ``**options`` and passes them on to
+    ``super().__init__`` (the registry with them).
     """
 
     name: ClassVar[str]
@@ -319,7 +329,9 @@ class Configurable:
             if "option_help" not in cls.__dict__:
                 cls.option_help = {k: o.help for k, o in declared.items()}
 
-    def __init__(self, **options: Any) -> None:
+    def __init__(self, *, registry: Any = None, **options: Any) -> None:
+        self.registry = registry
+        """The :class:`~modcore.plugin.PluginRegistry` of the Planner that made this plugin (None: made directly)."""
         spec = declared_options(type(self))
         merged = {key: _fresh(option.default) for key, option in spec.items()}
         for key, value in options.items():
@@ -332,6 +344,33 @@ class Configurable:
                 raise ConfigError(f"{self.kind()} {self.name!r}: option {key!r} must be {exc}, got {value!r} "
                                   f"('modcore plugins {self.name}' lists the options)") from None
         self.options: dict[str, Any] = merged
+
+    def plugin_class(self, kind: str, name: str) -> type:
+        """The class registered as ``name`` (either spelling, or an alias) in the Planner's registry.
+
+        A plugin made directly, without a registry (a unit test, the
+        conformance harness), looks it up in the process-wide
+        :func:`~modcore.plugin.default_registry`.
+
+        Parameters
+        ----------
+        kind
+            ``"backend"``, ``"encoding"``, ``"slicing"`` or ``"dynamics"``.
+        name
+            The plugin's registered name.
+
+        Returns
+        -------
+        type
+            The plugin class; :class:`~modcore.errors.PluginError` (naming the installed ones)
+            when the registry has none available by that name.
+        """
+        registry = self.registry
+        if registry is None:
+            from modcore.plugin import default_registry
+
+            registry = default_registry()
+        return registry.get(kind, name)  # type: ignore[no-any-return]
 
     @classmethod
     def kind(cls) -> str:

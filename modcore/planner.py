@@ -1,8 +1,12 @@
 """The planner: picks the plugins a config names, solves, and verifies every answer.
 
 ``Planner(config).solve(scene)`` resolves the backend, encoding, slicing
-strategy and dynamics from the registry, checks the backend's capabilities
-before dispatch, and runs the strategy, which calls :meth:`Planner.solve_window`
+strategy and dynamics from the registry, makes the first three with it (a
+plugin that uses another finds it there, :meth:`~modcore.options.Configurable.plugin_class`,
+never in the process-wide registry), refuses at once an encoding or
+strategy that needs a feature the backend does not declare (naming the
+installed backends that do), checks the model against the backend's
+capabilities before dispatch, and runs the strategy, which calls :meth:`Planner.solve_window`
 for each exact sub-solve.  Every result with a solution, each window and the
 joined one, goes through :func:`modcore.verify.verify`; one that fails is
 reported as ``error`` with its arrays dropped, never as a success.
@@ -24,11 +28,19 @@ from typing import Any, Callable
 
 import numpy as np
 
-from modcore.backend import Backend, BackendResult, SolveOptions, Status, check_capabilities, relative_gap
+from modcore.backend import (
+    Backend,
+    BackendResult,
+    Capabilities,
+    SolveOptions,
+    Status,
+    check_capabilities,
+    relative_gap,
+)
 from modcore.config import SolveConfig
 from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionEncoding
-from modcore.errors import ModcoreError, PluginError, SceneError
+from modcore.errors import CapabilityError, ModcoreError, PluginError, SceneError
 from modcore.formulation import BuiltModel, build_model
 from modcore.plugin import PluginRegistry, default_registry
 from modcore.polish import keep_better, polish
@@ -45,6 +57,16 @@ WindowListener = Callable[[Scene, Result, BackendResult], None]
 
 WindowStartListener = Callable[[Scene], None]
 """Called with a window's scene as it starts (:meth:`Planner.add_window_listener`'s ``before``)."""
+
+FEATURE_WORDS = {
+    "binary": "binary variables",
+    "quadratic_objective": "a quadratic objective",
+    "warm_start": "warm starts",
+    "indicator": "indicator rows",
+    "lazy": "lazy rows",
+    "cuts": "cut rows",
+}
+"""How a refusal names each backend feature (:meth:`~modcore.backend.Capabilities.features`)."""
 
 PROBE_SECONDS_WITHOUT_LIMIT = 60.0
 """The budget probing takes a share of when the solve has no time limit."""
@@ -70,11 +92,7 @@ class Planner:
         self.polisher: Backend | None = (
             self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
         )
-        if self.strategy.needs_warm_start and not self.backend.capabilities.warm_start:
-            raise PluginError(
-                f"slicing {self.strategy.name!r} needs a backend with warm start; "
-                f"backend {self.backend.name!r} has none"
-            )
+        self._check_features()
 
     @property
     def time_limit(self) -> float | None:
@@ -82,8 +100,34 @@ class Planner:
         return self.config.time_limit
 
     def _make(self, kind: str, name: str, options: Any) -> Any:
+        """The ``kind`` plugin ``name`` made with ``options`` and this Planner's registry (the plugins it uses come from it)."""
         cls = self.registry.get(kind, name)
-        return cls(**dict(options))
+        return cls(registry=self.registry, **dict(options))
+
+    def _check_features(self) -> None:
+        """Refuse now, before any model is built, an encoding or strategy that needs what the backend lacks.
+
+        The message names the missing feature and the installed (available)
+        backends that declare it.  ``binary`` waits for the model (a scene
+        without obstacles has none): :func:`~modcore.backend.check_capabilities`
+        refuses it with the model's count.
+        """
+        needs = {feature: f"encoding {self.encoding.name!r} needs"
+                 for feature in sorted(self.encoding.requires - {"binary"})}
+        if self.strategy.needs_warm_start:
+            needs.setdefault("warm_start", f"slicing {self.strategy.name!r} needs")
+        have = self.backend.capabilities.features()
+        for feature, who in needs.items():
+            if feature in have:
+                continue
+            capable = [
+                name for name in self.registry.names("backend", available_only=True)
+                if feature in getattr(self.registry.entries["backend"][name].cls, "capabilities", Capabilities()).features()
+            ]
+            raise CapabilityError(
+                f"{who} {FEATURE_WORDS.get(feature, feature.replace('_', ' '))}, which backend {self.backend.name!r} "
+                f"does not declare; installed backends that do: {', '.join(capable) or 'none'}"
+            )
 
     def _dynamics(self, name: str, base: type) -> Any:
         cls = self.registry.get("dynamics", name)

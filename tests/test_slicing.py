@@ -11,7 +11,7 @@ import pytest
 
 import modcore
 from modcore.backend import Capabilities
-from modcore.errors import ConfigError, PluginError
+from modcore.errors import CapabilityError, ConfigError
 from modcore.plugin import hookimpl
 from modcore.plugin.manager import build_registry
 from modcore.slicing import split_transitions
@@ -129,7 +129,8 @@ class _ColdPlugin:
 
 def test_warmstart_is_refused_for_a_backend_without_warm_start() -> None:
     registry = build_registry(extra_plugins=[("cold", _ColdPlugin())])
-    with pytest.raises(PluginError, match="needs a backend with warm start.*scip_cold"):
+    with pytest.raises(CapabilityError, match="needs warm starts, which backend 'scip_cold' does not declare; "
+                       "installed backends that do: .*scip"):
         modcore.Planner(modcore.SolveConfig(backend="scip_cold", slicing="warmstart"), registry)
 
 

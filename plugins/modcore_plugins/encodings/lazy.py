@@ -45,24 +45,6 @@ SEPARATION_SUFFIX = "_separation"
 """Row groups of the base whose name ends so are the separation rows made lazy."""
 
 
-def _base_class(name: str) -> type[CollisionEncoding]:
-    """The encoding class of ``base``: the two big-M forms directly, any other from the registry."""
-    from modcore_plugins.encodings.bigm import BigMEncoding
-    from modcore_plugins.encodings.bigm_tight import TightBigMEncoding
-
-    built_in: dict[str, type[CollisionEncoding]] = {"bigm": BigMEncoding, "bigm-tight": TightBigMEncoding}
-    if name in built_in:
-        return built_in[name]
-    if name == LazyEncoding.name:
-        raise ConfigError("encoding 'lazy': option 'base' cannot be 'lazy' itself; use 'bigm-tight' or 'bigm'")
-    from modcore.plugin import default_registry
-
-    try:
-        return default_registry().get("encoding", name)  # type: ignore[no-any-return]
-    except PluginError as exc:
-        raise ConfigError(f"encoding 'lazy': option 'base' = {name!r}: {exc}") from None
-
-
 def straight_line_collisions(context: CollisionContext) -> np.ndarray:
     """``(n, T)``: does the straight start-goal line at constant speed overlap obstacle ``i`` at step ``k``?
 
@@ -124,7 +106,14 @@ class LazyEncoding(CollisionEncoding):
                 f"encoding 'lazy': option 'eager_steps' must be >= 0 (0 keeps every separation row lazy), "
                 f"got {self.options['eager_steps']!r}"
             )
-        self.base: CollisionEncoding = _base_class(str(self.options["base"]))(**dict(self.options["base_options"]))
+        if self.options["base"] == self.name:
+            raise ConfigError("encoding 'lazy': option 'base' cannot be 'lazy' itself; use 'bigm-tight' or 'bigm'")
+        name = str(self.options["base"])
+        try:
+            cls = self.plugin_class("encoding", name)  # the Planner's registry, not the process-wide one
+        except PluginError as exc:
+            raise ConfigError(f"encoding 'lazy': option 'base' = {name!r}: {exc}") from None
+        self.base: CollisionEncoding = cls(registry=self.registry, **dict(self.options["base_options"]))
         self.requires = self.base.requires
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:

@@ -186,6 +186,8 @@ class CpsatBackend(Backend):
         self.capabilities = dataclasses.replace(
             type(self).capabilities, tolerance=DEFAULT_TOLERANCE * max(1.0, grid / DEFAULT_GRID)
         )
+        if self.registry is not None and self.options["polish"]:
+            self._polish_class()  # made by a Planner: refuse a missing polish backend now, not mid-solve
 
     # ---- solve -----------------------------------------------------------------------------------
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
@@ -384,14 +386,17 @@ class CpsatBackend(Backend):
                 raise ConfigError(f"backend 'cpsat': parameter {key!r} = {value!r} refused by CP-SAT: {exc}") from None
 
     # ---- the polish and the outcome ---------------------------------------------------------------
-    def _polish_backend(self) -> Backend:
-        from modcore.plugin import default_registry
-
+    def _polish_class(self) -> type[Backend]:
+        """The ``qpsolvers`` backend class from the bound registry; ConfigError when it has none."""
         try:
-            cls = default_registry().get("backend", "qpsolvers")
+            return self.plugin_class("backend", "qpsolvers")
         except ModcoreError as exc:
-            raise ConfigError(f"backend 'cpsat' needs the 'qpsolvers' backend plugin for its polish: {exc}") from None
-        backend = cls(**dict(self.options["polish_options"]))
+            raise ConfigError(f"backend 'cpsat' needs the 'qpsolvers' backend plugin for its polish "
+                              f"(or polish = false): {exc}") from None
+
+    def _polish_backend(self) -> Backend:
+        """The polish backend, made with ``polish_options``; its solver checked."""
+        backend = self._polish_class()(registry=self.registry, **dict(self.options["polish_options"]))
         check = getattr(backend, "check_solver", None)
         if check is not None:
             check()

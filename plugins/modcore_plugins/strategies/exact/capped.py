@@ -20,6 +20,10 @@ its incumbent has cut the obstacles' budget ``J - J_free`` enough (option
 Needs a backend that declares warm start.  An exact strategy (``exact =
 True``): ``m`` is a tuning knob of the incumbent pass, not a promise of ``m``
 windows, and the conformance suite checks that every ``m`` gives ``J*``.
+The plugins it uses -- the ``uniform`` strategy, the ``cpsat`` backend, the
+``incumbent_encoding`` -- come from the Planner's registry (looked up in
+:meth:`~modcore.options.Configurable.plugin_class`; a missing one is refused
+when the Planner makes the strategy), never imported from their modules.
 """
 
 from __future__ import annotations
@@ -29,12 +33,11 @@ import time
 
 from modcore.backend import Status, relative_gap
 from modcore.cost_bounds import free_path_cost
-from modcore.errors import ConfigError
+from modcore.errors import ConfigError, ModcoreError
 from modcore.plugin import hookimpl
 from modcore.result import Result
 from modcore.scene import Scene
 from modcore.slicing import SlicingStrategy, WindowSolver
-from modcore_plugins.strategies.sliced.uniform import solve_uniform
 
 
 INCUMBENT_SOURCES = ("uniform", "cpsat", "both")
@@ -91,6 +94,30 @@ class CappedExact(SlicingStrategy):
         if not 0 < self.options["incumbent_share"] < 1:
             raise ConfigError(f"slicing 'warmstart': incumbent_share must be in (0, 1), "
                               f"got {self.options['incumbent_share']}")
+        if self.registry is not None:
+            self._check_plugins()
+
+    def _check_plugins(self) -> None:
+        """Look up now, in the Planner's registry, the plugins the incumbent pass uses (``uniform``, ``cpsat``)."""
+        if self.options["incumbent"] in ("uniform", "both"):
+            self._uniform()
+        if self.options["incumbent"] in ("cpsat", "both"):
+            self._needs("backend", "cpsat")
+        if self.options["incumbent_encoding"]:
+            self._needs("encoding", self.options["incumbent_encoding"])
+
+    def _needs(self, kind: str, name: str) -> type:
+        """The class of the ``kind`` plugin ``name`` this strategy uses; ConfigError naming the option when missing."""
+        try:
+            return self.plugin_class(kind, name)
+        except ModcoreError as exc:
+            option = "incumbent_encoding" if kind == "encoding" else "incumbent"
+            raise ConfigError(f"slicing {self.name!r}: option {option!r} = {self.options[option]!r} needs "
+                              f"{kind} {name!r}: {exc}") from None
+
+    def _uniform(self) -> SlicingStrategy:
+        """The ``uniform`` strategy of the bound registry, which the incumbent pass runs."""
+        return self._needs("slicing", "uniform")(registry=self.registry)  # type: ignore[no-any-return]
 
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
         m = slices if slices > 1 else min(self.options["slices"], scene.horizon - 1)
@@ -117,12 +144,13 @@ class CappedExact(SlicingStrategy):
         warm: Result | None = None
         if source in ("uniform", "both"):
             share = None if limit is None else limit * self.options["warm_share"]
-            warm = solve_uniform(scene, m, solver, share)
+            uniform = self._uniform()
+            warm = uniform.run(scene, m, _WithEncoding(solver, None, time_limit=share))
             used = m
             if not warm.has_solution and 2 * m <= scene.horizon - 1:
                 # A window found nothing in its time: shorter windows are easier (half the share again).
                 used = 2 * m
-                warm = solve_uniform(scene, used, solver, None if share is None else share / 2)
+                warm = uniform.run(scene, used, _WithEncoding(solver, None, None if share is None else share / 2))
             record.update(slices=used, uniform_status=warm.status.value, uniform_objective=warm.objective,
                           uniform_seconds=round(time.perf_counter() - start, 3))
         if source in ("cpsat", "both"):
@@ -197,9 +225,10 @@ class CappedExact(SlicingStrategy):
 
 
 class _WithEncoding:
-    """A window solver that solves every window with the named encoding, optionally under a shorter overall limit."""
+    """A window solver that solves every window with the named encoding (None: as configured),
+    optionally under a shorter overall limit."""
 
-    def __init__(self, solver: WindowSolver, encoding: str, time_limit: float | None = None) -> None:
+    def __init__(self, solver: WindowSolver, encoding: str | None, time_limit: float | None = None) -> None:
         self._solver, self._encoding, self._limit = solver, encoding, time_limit
 
     @property
@@ -207,7 +236,9 @@ class _WithEncoding:
         return self._solver.time_limit if self._limit is None else self._limit
 
     def solve_window(self, scene: Scene, **kwargs: object) -> Result:
-        return self._solver.solve_window(scene, **{"encoding": self._encoding, **kwargs})  # type: ignore[arg-type]
+        if self._encoding is not None:
+            kwargs = {"encoding": self._encoding, **kwargs}
+        return self._solver.solve_window(scene, **kwargs)  # type: ignore[arg-type]
 
     def __getattr__(self, name: str) -> object:
         return getattr(self._solver, name)
