@@ -38,6 +38,7 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.solver_support import ipopt_option_file, scip_verdict
 
@@ -195,22 +196,20 @@ class CvxpyBackend(Backend):
     description = "cvxpy with an MIQP-capable solver (SCIP by default; GUROBI, CPLEX, MOSEK, XPRESS when installed)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False, exact=True, indicator=False)
     requires_modules = ("cvxpy",)
-    option_defaults = {"solver": "SCIP", "solver_options": {}, "objective": "auto"}
-    option_help = {
-        "solver": "cvxpy solver name taking MIQP (SCIP, GUROBI, CPLEX, MOSEK, XPRESS, COPT)",
-        "solver_options": "keyword options passed to problem.solve, e.g. {scip_params = {'limits/nodes' = 1000}}",
-        "objective": "how the squares are written: 'blocks' (one sum of squares per model block; 'auto' when P is "
-        "diagonal), 'separable' (one cone per term), 'sum_squares' (one for all) or 'quad_form'",
+    option_spec = {
+        "solver": Option(str, "SCIP", help="cvxpy solver name taking MIQP (SCIP, GUROBI, CPLEX, MOSEK, XPRESS, "
+                                            "COPT)"),
+        "solver_options": Option(dict, {}, help="keyword options passed to problem.solve, e.g. "
+                                                 "{scip_params = {'limits/nodes' = 1000}}"),
+        "objective": Option(str, "auto", choices=OBJECTIVE_FORMS,
+                            help="how the squares are written: 'blocks' (one sum of squares per model block; "
+                                 "'auto' when P is diagonal), 'separable' (one cone per term), "
+                                 "'sum_squares' (one for all) or 'quad_form'"),
     }
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
         self.options["solver"] = str(self.options["solver"]).upper()
-        if self.options["objective"] not in OBJECTIVE_FORMS:
-            raise ConfigError(
-                f"backend 'cvxpy': option 'objective' is {self.options['objective']!r}; "
-                f"choose one of {', '.join(OBJECTIVE_FORMS)}"
-            )
         solver = self.options["solver"]
         if solver not in miqp_capable_solvers():
             raise ConfigError(

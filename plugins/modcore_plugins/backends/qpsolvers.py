@@ -28,6 +28,7 @@ import scipy.sparse as sp
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 
 TIME_LIMIT_OPTION = {
@@ -56,10 +57,10 @@ class QpsolversBackend(Backend):
     description = "convex QP (every binary fixed) through qpsolvers, run by the polish (clarabel, highs, osqp, ...)"
     capabilities = Capabilities(binary=False, quadratic_objective=True, warm_start=False, exact=True)
     requires_modules = ("qpsolvers",)
-    option_defaults = {"solver": "clarabel", "solver_options": {}}
-    option_help = {
-        "solver": "a solver qpsolvers has here (qpsolvers.available_solvers)",
-        "solver_options": "keyword options passed to that solver, e.g. {tol_gap_rel = 1e-10} for clarabel",
+    option_spec = {
+        "solver": Option(str, "clarabel", help="a solver qpsolvers has here (qpsolvers.available_solvers)"),
+        "solver_options": Option(dict, {}, help="keyword options passed to that solver, e.g. "
+                                                 "{tol_gap_rel = 1e-10} for clarabel"),
     }
 
     def check_solver(self) -> None:

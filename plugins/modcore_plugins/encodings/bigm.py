@@ -19,14 +19,13 @@ user's risk: too small an M cuts feasible points).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.encodings import SIDES, add_one_side_rows, add_side_rows
-from modcore.errors import ConfigError, ModcoreError
+from modcore.errors import ModcoreError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 
 
@@ -47,30 +46,15 @@ def derived_big_m(model: MIQPModel, context: CollisionContext) -> float:
     return m
 
 
-def _positive_finite(value: object) -> bool:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(value) and value > 0
-    except OverflowError:
-        return False
-
-
 class BigMEncoding(CollisionEncoding):
     """Four binaries per obstacle and step, at most three relaxed, one M (the paper's form)."""
 
     name = "bigm"
     description = "the paper's big-M form: 4 binaries per obstacle per step, one M from the bounds"
-    option_defaults = {"big_m": None}
-    option_help = {"big_m": "override the M derived from the bounds (too small cuts feasible points)"}
-
-    def __init__(self, **options: object) -> None:
-        super().__init__(**options)
-        big_m = self.options["big_m"]
-        if big_m is not None and not _positive_finite(big_m):
-            raise ConfigError(
-                f"encoding 'bigm': option 'big_m' must be a finite number > 0 (leave it out to derive M), got {big_m!r}"
-            )
+    option_spec = {
+        "big_m": Option(float | None, None, above=0,
+                        help="override the M derived from the bounds (too small cuts feasible points)"),
+    }
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
         n, steps = context.n_obstacles, context.steps

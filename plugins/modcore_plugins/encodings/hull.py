@@ -65,6 +65,7 @@ from modcore.encodings import (
 )
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 
 PAIRS = ("colliding", "all")
@@ -100,20 +101,17 @@ class HullEncoding(CollisionEncoding):
     name = "hull"
     description = ("disjunctive hull per obstacle and step with perspective cost cuts (a crossing robot pays for "
                    "deviating or pushing); bigm-tight where the free path is clear")
-    option_defaults = {"pairs": "colliding", "no_jump": True, "passage": True, "cones": True}
-    option_help = {
-        "pairs": "'colliding': hull where the free path meets the obstacle at rest, bigm-tight elsewhere; "
-                 "'all': hull for every pair that needs encoding",
-        "no_jump": "forbid opposite sides at consecutive steps where neither can move far enough to swap them",
-        "passage": "cost cuts for obstacles the robot must pass (it cannot jump them): it pays for one step beside them",
-        "cones": "the perspective costs as cones (exact); false: only their tangent rows (linear, cheaper per node)",
+    option_spec = {
+        "pairs": Option(str, "colliding", choices=PAIRS,
+                        help="'colliding': hull where the free path meets the obstacle at rest, bigm-tight "
+                             "elsewhere; 'all': hull for every pair that needs encoding"),
+        "no_jump": Option(bool, True, help="forbid opposite sides at consecutive steps where neither can move "
+                                            "far enough to swap them"),
+        "passage": Option(bool, True, help="cost cuts for obstacles the robot must pass (it cannot jump them): "
+                                            "it pays for one step beside them"),
+        "cones": Option(bool, True, help="the perspective costs as cones (exact); false: only their tangent rows "
+                                          "(linear, cheaper per node)"),
     }
-
-    def __init__(self, **options: object) -> None:
-        super().__init__(**options)
-        if self.options["pairs"] not in PAIRS:
-            raise ConfigError(f"encoding 'hull': option 'pairs' = {self.options['pairs']!r}; "
-                              f"choose one of {', '.join(PAIRS)}")
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
         if context.n_obstacles == 0 or len(context.steps) == 0:

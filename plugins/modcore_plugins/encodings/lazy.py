@@ -39,6 +39,7 @@ import numpy as np
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.errors import ConfigError, ModcoreError, PluginError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 
 SEPARATION_SUFFIX = "_separation"
@@ -92,20 +93,15 @@ class LazyEncoding(CollisionEncoding):
 
     name = "lazy"
     description = "a base encoding (bigm-tight or bigm) with its separation rows lazy: SCIP adds them where the solution collides"
-    option_defaults = {"base": "bigm-tight", "base_options": {}, "eager_steps": 0}
-    option_help = {
-        "base": "the encoding whose rows are written ('bigm-tight' or 'bigm')",
-        "base_options": "options of the base encoding, e.g. {big_m = 50} for 'bigm'",
-        "eager_steps": "e >= 1: rows of pairs the straight start-goal line hits within e steps stay eager; 0: all lazy",
+    option_spec = {
+        "base": Option(str, "bigm-tight", help="the encoding whose rows are written ('bigm-tight' or 'bigm')"),
+        "base_options": Option(dict, {}, help="options of the base encoding, e.g. {big_m = 50} for 'bigm'"),
+        "eager_steps": Option(int, 0, low=0, help="e >= 1: rows of pairs the straight start-goal line hits "
+                                                   "within e steps stay eager; 0: all lazy"),
     }
 
     def __init__(self, **options: object) -> None:
         super().__init__(**options)
-        if int(self.options["eager_steps"]) < 0:
-            raise ConfigError(
-                f"encoding 'lazy': option 'eager_steps' must be >= 0 (0 keeps every separation row lazy), "
-                f"got {self.options['eager_steps']!r}"
-            )
         if self.options["base"] == self.name:
             raise ConfigError("encoding 'lazy': option 'base' cannot be 'lazy' itself; use 'bigm-tight' or 'bigm'")
         name = str(self.options["base"])

@@ -76,7 +76,6 @@ promise.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -87,6 +86,7 @@ from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, 
 from modcore.discretise import GridError, GridMap, build_grid_map, integer_objective, integer_rows, row_indicator
 from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 
 from .pool_polish import polish_pool, until
@@ -136,52 +136,35 @@ class CpsatBackend(Backend):
     """``mip_gap`` is passed to CP-SAT as its relative gap on the grid, but the model's gap is taken against the
     continuous relaxation (CP-SAT's bound bounds the grid problem only), so it cannot promise to stop at it."""
     requires_modules = ("ortools", "qpsolvers")
-    option_defaults = {
-        "grid": DEFAULT_GRID,
-        "velocity_grid": None,
-        "block_grids": {"obstacle_velocity": DEFAULT_OBSTACLE_VELOCITY_GRID},
-        "num_workers": None,
-        "squares": "secants",
-        "binary_rows": "linear",
-        "polish": True,
-        "polish_options": {},
-        "solution_pool": 10,
-        "refine_rounds": 1,
-        "parameters": {},
-    }
-    option_help = {
-        "grid": "grid of the position variables (model units: metres); the dynamics give the others theirs",
-        "velocity_grid": "grid of robot_control and obstacle_velocity (m/s, or m/s^2 for accelerations); "
-        "default: implied by grid and the dynamics",
-        "block_grids": "grids by block or class, seeded first, e.g. {obstacle_velocity = 0.02, 'robot_state[2]' = 0.1}",
-        "num_workers": "CP-SAT search workers (default: the solve's threads, else 2)",
-        "squares": "how z^2 is written: multiplication, table or secants",
-        "binary_rows": "rows with one binary: 'linear' (big-M rows in integers) or 'enforce' (only_enforce_if)",
-        "polish": "polish CP-SAT's side choices with the qpsolvers backend (false: return the grid solution)",
-        "polish_options": "options of the qpsolvers backend, e.g. {solver = 'highs'}",
-        "refine_rounds": "grid searches around the polished solution (on a grid shifted to hold it) while they improve",
-        "solution_pool": "polish up to this many of CP-SAT's best grid solutions (distinct side choices), keep the best",
-        "parameters": "raw CP-SAT parameters, e.g. {linearization_level = 2}",
+    option_spec = {
+        "grid": Option(float, DEFAULT_GRID, above=0, help="grid of the position variables (model units: metres); "
+                                                           "the dynamics give the others theirs"),
+        "velocity_grid": Option(float | None, None, above=0,
+                                help="grid of robot_control and obstacle_velocity (m/s, or m/s^2 for "
+                                     "accelerations); default: implied by grid and the dynamics"),
+        "block_grids": Option(dict, {"obstacle_velocity": DEFAULT_OBSTACLE_VELOCITY_GRID},
+                              help="grids by block or class, seeded first, e.g. {obstacle_velocity = 0.02, "
+                                   "'robot_state[2]' = 0.1}"),
+        "num_workers": Option(int | None, None, low=1,
+                              help="CP-SAT search workers (default: the solve's threads, else 2)"),
+        "squares": Option(str, "secants", choices=SQUARES, help="how z^2 is written: multiplication, table or "
+                                                                 "secants"),
+        "binary_rows": Option(str, "linear", choices=BINARY_ROWS,
+                              help="rows with one binary: 'linear' (big-M rows in integers) or 'enforce' "
+                                   "(only_enforce_if)"),
+        "polish": Option(bool, True, help="polish CP-SAT's side choices with the qpsolvers backend (false: "
+                                           "return the grid solution)"),
+        "polish_options": Option(dict, {}, help="options of the qpsolvers backend, e.g. {solver = 'highs'}"),
+        "solution_pool": Option(int, 10, low=1, help="polish up to this many of CP-SAT's best grid solutions "
+                                                      "(distinct side choices), keep the best"),
+        "refine_rounds": Option(int, 1, low=0, help="grid searches around the polished solution (on a grid "
+                                                     "shifted to hold it) while they improve"),
+        "parameters": Option(dict, {}, help="raw CP-SAT parameters, e.g. {linearization_level = 2}"),
     }
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
-        grid, velocity_grid = self.options["grid"], self.options["velocity_grid"]
-        if not (isinstance(grid, float) and math.isfinite(grid) and grid > 0):
-            raise ConfigError(f"backend 'cpsat': option 'grid' must be a number > 0, got {grid!r}")
-        if velocity_grid is not None and not (
-            isinstance(velocity_grid, (int, float)) and not isinstance(velocity_grid, bool) and velocity_grid > 0
-        ):
-            raise ConfigError(f"backend 'cpsat': option 'velocity_grid' must be a number > 0, got {velocity_grid!r}")
-        for key, allowed in (("squares", SQUARES), ("binary_rows", BINARY_ROWS)):
-            if self.options[key] not in allowed:
-                raise ConfigError(
-                    f"backend 'cpsat': option {key!r} is {self.options[key]!r}; choose one of {', '.join(allowed)}"
-                )
-        for key, least in (("num_workers", 1), ("solution_pool", 1), ("refine_rounds", 0)):
-            value = self.options[key]
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < least):
-                raise ConfigError(f"backend 'cpsat': option {key!r} must be an integer >= {least}, got {value!r}")
+        grid = self.options["grid"]
         # The promise scales with the grid (instance data shadows the class's default).
         self.capabilities = dataclasses.replace(
             type(self).capabilities, tolerance=DEFAULT_TOLERANCE * max(1.0, grid / DEFAULT_GRID)

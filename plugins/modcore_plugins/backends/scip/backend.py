@@ -23,6 +23,7 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.solver_support import ipopt_option_file, scip_verdict
 from .events import IncumbentTrace, RootBound
@@ -40,12 +41,14 @@ class ScipBackend(Backend):
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
                                 lazy=True, cuts=True)
     requires_modules = ("pyscipopt",)
-    option_defaults = {"parameters": {}, "ipopt_workaround": True, "separable_objective": True, "lazy_rows": True}
-    option_help = {
-        "parameters": "raw SCIP parameters, e.g. {'limits/nodes' = 1000}",
-        "ipopt_workaround": "pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap corruption seen here)",
-        "separable_objective": "one epigraph variable per squared term (tighter relaxation)",
-        "lazy_rows": "give lazy rows to a constraint handler that adds them where violated (else up front)",
+    option_spec = {
+        "parameters": Option(dict, {}, help="raw SCIP parameters, e.g. {'limits/nodes' = 1000}"),
+        "ipopt_workaround": Option(bool, True, help="pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap "
+                                                     "corruption seen here)"),
+        "separable_objective": Option(bool, True, help="one epigraph variable per squared term (tighter "
+                                                        "relaxation)"),
+        "lazy_rows": Option(bool, True, help="give lazy rows to a constraint handler that adds them where "
+                                              "violated (else up front)"),
     }
 
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:

@@ -34,6 +34,7 @@ import time
 from modcore.backend import Status, relative_gap
 from modcore.cost_bounds import free_path_cost
 from modcore.errors import ConfigError, ModcoreError
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.result import Result
 from modcore.scene import Scene
@@ -55,45 +56,33 @@ class CappedExact(SlicingStrategy):
     needs_warm_start = True
     exact = True
     """``m`` only sets the incumbent pass; the answer is the optimum for every ``m`` (given the time)."""
-    option_defaults = {
-        "slices": 2, "warm_share": 0.25, "cap": True, "recap": 0.3, "max_rounds": 8,
-        "incumbent": "uniform", "cpsat_share": 0.25, "probe": False, "incumbent_encoding": "",
-        "incumbent_share": 0.5,
-    }
-    option_help = {
-        "slices": "slices of the uniform pass when --slices is 1",
-        "warm_share": "share of the time limit given to the uniform pass (0 < share < 1)",
-        "cap": "cut the exact model to what can beat the sliced answer (modcore.cost_bounds; same optimum)",
-        "recap": "restart, re-capped, once the incumbent cuts the obstacles' budget J - J_free by this share (0: never)",
-        "max_rounds": "at most this many capped exact solves",
-        "incumbent": "where the first incumbent comes from: uniform, cpsat (the whole scene) or both (the better)",
-        "cpsat_share": "share of the time limit given to CP-SAT when incumbent is cpsat or both",
-        "probe": "before each capped solve, fix the binaries the capped relaxation rules out (modcore.probing)",
-        "incumbent_encoding": "encoding of the uniform pass and of the capped rounds that improve the incumbent "
-                              "(e.g. bigm-tight, quick to incumbents, when the configured one is hull, strong "
-                              "bounds); the last round, with the rest of the time, uses the configured one; "
-                              "empty: the configured one throughout",
-        "incumbent_share": "with incumbent_encoding: share of the time limit for the pass and the improving rounds",
+    option_spec = {
+        "slices": Option(int, 2, low=1, help="slices of the uniform pass when --slices is 1"),
+        "warm_share": Option(float, 0.25, above=0, below=1, help="share of the time limit given to the uniform pass"),
+        "cap": Option(bool, True, help="cut the exact model to what can beat the sliced answer "
+                                        "(modcore.cost_bounds; same optimum)"),
+        "recap": Option(float, 0.3, low=0, below=1, help="restart, re-capped, once the incumbent cuts the "
+                                                          "obstacles' budget J - J_free by this share (0: never)"),
+        "max_rounds": Option(int, 8, low=1, help="at most this many capped exact solves"),
+        "incumbent": Option(str, "uniform", choices=INCUMBENT_SOURCES,
+                            help="where the first incumbent comes from: uniform, cpsat (the whole scene) or "
+                                 "both (the better)"),
+        "cpsat_share": Option(float, 0.25, above=0, below=1,
+                              help="share of the time limit given to CP-SAT when incumbent is cpsat or both"),
+        "probe": Option(bool, False, help="before each capped solve, fix the binaries the capped relaxation "
+                                           "rules out (modcore.probing)"),
+        "incumbent_encoding": Option(str, "", help="encoding of the uniform pass and of the capped rounds that "
+                                                    "improve the incumbent (e.g. bigm-tight, quick to incumbents, "
+                                                    "when the configured one is hull, strong bounds); the last "
+                                                    "round, with the rest of the time, uses the configured one; "
+                                                    "empty: the configured one throughout"),
+        "incumbent_share": Option(float, 0.5, above=0, below=1,
+                                  help="with incumbent_encoding: share of the time limit for the pass and the "
+                                       "improving rounds"),
     }
 
     def __init__(self, **options: object) -> None:
         super().__init__(**options)
-        if not 0 < self.options["warm_share"] < 1:
-            raise ConfigError(f"slicing 'warmstart': warm_share must be in (0, 1), got {self.options['warm_share']}")
-        if not 0 <= self.options["recap"] < 1:
-            raise ConfigError(f"slicing 'warmstart': recap must be in [0, 1), got {self.options['recap']}")
-        if self.options["max_rounds"] < 1:
-            raise ConfigError(f"slicing 'warmstart': max_rounds must be >= 1, got {self.options['max_rounds']}")
-        if self.options["incumbent"] not in INCUMBENT_SOURCES:
-            raise ConfigError(f"slicing 'warmstart': incumbent must be one of {', '.join(INCUMBENT_SOURCES)}, "
-                              f"got {self.options['incumbent']!r}")
-        if not 0 < self.options["cpsat_share"] < 1:
-            raise ConfigError(f"slicing 'warmstart': cpsat_share must be in (0, 1), got {self.options['cpsat_share']}")
-        if self.options["slices"] < 1:
-            raise ConfigError(f"slicing 'warmstart': slices must be >= 1, got {self.options['slices']}")
-        if not 0 < self.options["incumbent_share"] < 1:
-            raise ConfigError(f"slicing 'warmstart': incumbent_share must be in (0, 1), "
-                              f"got {self.options['incumbent_share']}")
         if self.registry is not None:
             self._check_plugins()
 

@@ -26,6 +26,7 @@ and ``commit``, not from ``m``.
 from __future__ import annotations
 
 from modcore.errors import ConfigError
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.result import Result
 from modcore.scene import Scene
@@ -66,17 +67,18 @@ class RecedingHorizon(SlicingStrategy):
 
     name = "receding"
     description = "receding horizon: m windows, each solved with a look-ahead, its first part kept"
-    option_defaults = {"window": 0, "commit": 0}
-    option_help = {
-        "window": "transitions solved per window (W); 0: its slice and the next (with commit: 2 * commit)",
-        "commit": "transitions kept per window (C <= W), fixing the windows (--slices unused); "
-                  "0: m windows, each keeping its slice of the uniform split",
+    option_spec = {
+        "window": Option(int, 0, low=0, help="transitions solved per window (W); 0: its slice and the next "
+                                              "(with commit: 2 * commit)"),
+        "commit": Option(int, 0, low=0, help="transitions kept per window (C <= W), fixing the windows "
+                                              "(--slices unused); 0: m windows, each keeping its slice of the "
+                                              "uniform split"),
     }
 
     def __init__(self, **options: object) -> None:
         super().__init__(**options)
         window, commit = self.options["window"], self.options["commit"]
-        if window < 0 or commit < 0 or (window and commit > window):
+        if window and commit > window:
             raise ConfigError(
                 f"slicing 'receding': need 0 <= commit <= window (0 = derive from --slices), "
                 f"got window={window}, commit={commit}"
