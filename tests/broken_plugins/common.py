@@ -3,13 +3,15 @@
 The faults are the ones a first plugin has: a name that is not one word, an
 empty description, help for an option that does not exist (a typo), modules
 given as a string, an ``__init__`` that forgets ``super().__init__`` or wants
-an argument the options cannot give.
+an argument the options cannot give, an option whose default lies outside the
+domain it declares.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from modcore.options import Option
 from modcore_plugins.encodings.bigm import BigMEncoding
 from modcore_plugins.backends.scip import ScipBackend
 from modcore_plugins.dynamics.single_integrator import SingleIntegrator
@@ -47,6 +49,22 @@ class MisspeltOptionHelpEncoding(BigMEncoding):
     name = "broken_misspelt_option_help"
     description = "broken on purpose: help for a misspelt option"
     option_help = {"big_m": "override the derived M", "bigM": "the same, misspelt"}
+    must_fail = "check_declaration"
+
+
+class DefaultOutsideDomainEncoding(BigMEncoding):
+    """Big-M declaring ``big_m`` as a number > 0 whose default is 0.0, meant as "derive M".
+
+    The core checks only the values a config gives, so the default goes through
+    unchecked and the encoding writes its rows with M = 0, which cuts off
+    feasible points (the encoding checks see that after a solve).  Must fail
+    ``check_declaration``, before any solve: the default is outside the option's
+    own domain.
+    """
+
+    name = "broken_default_outside_domain"
+    description = "broken on purpose: the default of big_m is 0, outside its domain > 0"
+    option_spec = {"big_m": Option(float, 0.0, above=0, help="override the derived M (0: derive it)")}
     must_fail = "check_declaration"
 
 
