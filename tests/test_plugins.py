@@ -252,10 +252,68 @@ def test_a_plugin_needing_a_missing_module_is_listed_unavailable() -> None:
     needy.requires_modules = ("modcore_test_module_not_installed",)
     registry = registry_with_backend(needy)
     entry = registry.entries["backend"]["needy"]
-    assert entry.availability() == (False, "not installed: modcore_test_module_not_installed")
+    # no extra of any distribution requires the module: the command names it
+    assert entry.availability() == (False, "not installed: modcore_test_module_not_installed; "
+                                           "pip install modcore_test_module_not_installed")
     assert "needy" in registry.names("backend") and "needy" not in registry.names("backend", available_only=True)
-    with pytest.raises(PluginError, match=r"backend 'needy' is unavailable \(not installed: modcore_test_module_not_installed\); available: .*scip"):
+    with pytest.raises(PluginError, match=r"backend 'needy' is unavailable \(not installed: modcore_test_module_not_installed; "
+                                          r"pip install modcore_test_module_not_installed\); available: .*scip"):
         registry.get("backend", "needy")
+
+
+@pytest.mark.parametrize(
+    ("missing", "command"),
+    [
+        (("ortools",), 'pip install "modcore[cpsat]"'),
+        (("ortools", "qpsolvers"), 'pip install "modcore[cpsat]"'),
+        (("qpsolvers",), 'pip install "modcore[qp]"'),
+        (("pyscipopt",), 'pip install "modcore[scip]"'),
+        (("cvxpy",), 'pip install "modcore[cvxpy]"'),
+        (("cvxpy", "ortools"), 'pip install "modcore[all]"'),
+    ],
+)
+def test_a_missing_solver_is_reported_with_the_extra_that_installs_it(
+    monkeypatch: pytest.MonkeyPatch, missing: tuple[str, ...], command: str
+) -> None:
+    """A plugin of the modcore distribution whose solver is missing names the smallest extra that has it."""
+    from modcore.plugin import registry as registry_module
+
+    needy = make_backend("needy", lambda m, o: BackendResult(Status.NO_SOLUTION))
+    needy.requires_modules = missing
+    needy.__module__ = "modcore_plugins.backends.needy"  # shipped by the modcore distribution, as the built-ins
+    monkeypatch.setattr(registry_module, "_module_installed", lambda module: module not in missing)
+    ok, why = registry_module.PluginEntry("backend", "needy", needy, "needy").availability()
+    assert not ok and why == f"not installed: {', '.join(missing)}; {command}"
+
+
+def test_modcore_plugins_lists_a_missing_solver_with_its_pip_command(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The listing a user sees when OR-Tools is not installed: cpsat unavailable, with the command; scip available."""
+    from modcore.cli import main
+    from modcore.plugin import registry as registry_module
+
+    monkeypatch.setattr(registry_module, "_module_installed", lambda module: module != "ortools")
+    assert main(["plugins"]) == 0
+    lines = {line.split()[1]: line for line in capsys.readouterr().out.splitlines()[1:] if line.startswith("backend")}
+    assert 'unavailable (not installed: ortools; pip install "modcore[cpsat]")' in lines["cpsat"], lines["cpsat"]
+    assert " available " in lines["scip"] and " available " in lines["qpsolvers"]
+
+
+def test_every_solver_is_an_extra_and_the_core_needs_none() -> None:
+    """pyproject.toml: no solver among the core's dependencies; each built-in's modules come with an extra."""
+    import tomllib
+    from pathlib import Path
+
+    project = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]
+    core = {dep.split(">")[0].split("[")[0].strip() for dep in project["dependencies"]}
+    assert not core & {"pyscipopt", "ortools", "cvxpy", "qpsolvers", "osqp"}, core
+    assert {"scip", "cpsat", "cvxpy", "qp", "all"} <= set(project["optional-dependencies"])
+    for entry in build_registry().all_entries():
+        if entry.cls.__module__.startswith("modcore_plugins.") and entry.cls.requires_modules:
+            from modcore.plugin.install import install_command
+
+            assert install_command(entry.cls, list(entry.cls.requires_modules)).startswith('pip install "modcore['), entry.name
 
 
 def test_every_hook_is_prefixed_documented_and_in_the_architecture_doc() -> None:

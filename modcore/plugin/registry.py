@@ -44,10 +44,17 @@ class PluginEntry:
     source: str
 
     def availability(self) -> tuple[bool, str]:
-        """``(True, "")`` when every module the class needs can be imported, else the reason."""
+        """``(True, "")`` when every module the class needs can be imported, else the reason and its fix.
+
+        The reason names the missing modules and the pip command that installs them
+        (:func:`modcore.plugin.install.install_command`), e.g.
+        ``not installed: ortools; pip install "modcore[cpsat]"``.
+        """
         missing = [m for m in getattr(self.cls, "requires_modules", ()) if not _module_installed(m)]
         if missing:
-            return False, f"not installed: {', '.join(missing)}"
+            from modcore.plugin.install import install_command
+
+            return False, f"not installed: {', '.join(missing)}; {install_command(self.cls, missing)}"
         return True, ""
 
     @property
