@@ -162,6 +162,13 @@ def test_plugins_name_shows_kind_status_description_and_options() -> None:
     assert lines[header + 1].split()[0] == "big_m"
 
 
+def test_plugins_name_takes_either_spelling_and_an_alias() -> None:
+    for spelling, registered in (("bigm_tight", "bigm-tight"), ("warmstart", "capped")):
+        code, out, err = _run(["plugins", spelling])
+        assert code == 0, err
+        assert out.splitlines()[1].split() == ["name", registered]
+
+
 def test_plugins_name_of_a_plugin_without_options_says_so() -> None:
     code, out, _ = _run(["plugins", "single_integrator"])
     assert code == 0

@@ -55,8 +55,11 @@ def _status(entry) -> str:  # type: ignore[no-untyped-def]
 
 
 def _show(registry, name: str, kind: str | None) -> int:  # type: ignore[no-untyped-def]
-    """Print each plugin registered as ``name`` (of ``kind`` when given): a block of fields and its options."""
-    entries = [e for e in registry.all_entries() if e.name == name and kind in (None, e.kind)]
+    """Print each plugin ``name`` stands for (either spelling, or an alias; of ``kind`` when given): fields and options."""
+    from modcore.plugin.registry import KINDS
+
+    found = (registry.find(k, name) for k in KINDS if kind in (None, k))
+    entries = [e for e in found if e is not None]
     if not entries:
         known = ", ".join(sorted({e.name for e in registry.all_entries() if kind in (None, e.kind)})) or "none"
         what = f"no {kind} plugin" if kind else "no plugin"
