@@ -110,7 +110,8 @@ def test_receding_refuses_a_commit_longer_than_its_window() -> None:
 def test_warmstart_proves_the_exact_optimum_from_the_sliced_incumbent(scene: modcore.Scene, exact: modcore.Result) -> None:
     result = modcore.solve(scene, slicing="warmstart", slices=2, time_limit=60)
     assert result.status is modcore.Status.OPTIMAL
-    assert result.objective == pytest.approx(exact.objective, rel=1e-5)
+    # Both are SCIP optima, each within its promised relative 1e-4 of the true one (check_capabilities_declared).
+    assert result.objective == pytest.approx(exact.objective, rel=1e-4)
     warm = result.slicing["warm_start"]
     assert warm["slices"] == 2 and warm["status"] == "feasible"
     assert warm["objective"] >= result.objective - 1e-6
