@@ -38,48 +38,25 @@ class Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"modcore: error: {message} (see 'modcore {self.prog.split()[-1]} --help')\n")
 
 
-def positive_float(text: str) -> float:
-    """A flag's finite number > 0.
-
-    Parameters
-    ----------
-    text
-        The flag's value as typed.
-
-    Returns
-    -------
-    float
-        The number; argparse.ArgumentTypeError names what was wrong otherwise.
-    """
+def _finite_number(text: str, positive: bool) -> float:
+    """A flag's finite number, > 0 (``positive``) or >= 0; argparse.ArgumentTypeError names what was wrong."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    if not (value > 0 if positive else value >= 0) or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number {'>' if positive else '>='} 0, got {text!r}")
     return value
+
+
+def positive_float(text: str) -> float:
+    """A flag's finite number > 0 (the value as typed in, the number out)."""
+    return _finite_number(text, positive=True)
 
 
 def nonnegative_float(text: str) -> float:
-    """A flag's finite number >= 0.
-
-    Parameters
-    ----------
-    text
-        The flag's value as typed.
-
-    Returns
-    -------
-    float
-        The number; argparse.ArgumentTypeError names what was wrong otherwise.
-    """
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
+    """A flag's finite number >= 0 (the value as typed in, the number out)."""
+    return _finite_number(text, positive=False)
 
 
 def integer(minimum: int) -> Callable[[str], int]:
