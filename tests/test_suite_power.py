@@ -82,3 +82,12 @@ def test_mutant_is_failed_by_the_check_it_names(mutant: type) -> None:
             f"{mutant.__name__} ({(mutant.__doc__ or '').strip().splitlines()[0]}) passes {name}: "
             + "; ".join(f"{o.name} {o.result}: {o.message}" for o in outcomes)
         )
+
+
+def test_docs_list_every_mutant() -> None:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "conformance.md").read_text(encoding="utf-8")
+    missing = [m.name for m in MUTANTS if f"`{m.name}`" not in text]  # type: ignore[attr-defined]
+    assert not missing, (f"docs/conformance.md does not list {missing}; regenerate its catalogue with "
+                         "`python benchmarks/mutation/catalogue.py`")
