@@ -202,9 +202,8 @@ def test_planner_refuses_a_backend_without_indicators() -> None:
     plugin = types.ModuleType("modcore_test_no_indicator")
     plugin.modcore_register_backends = hookimpl(lambda registry: registry.add_backend(_NoIndicatorBackend))
     registry = build_registry(extra_plugins=[("no_indicator_probe", plugin)])
-    planner = Planner(SolveConfig(backend="no_indicator_probe", encoding="indicator"), registry=registry)
-    with pytest.raises(CapabilityError, match="indicator"):
-        planner.solve(go_around_scene())
+    with pytest.raises(CapabilityError, match="indicator rows, which backend 'no_indicator_probe' does not declare"):
+        Planner(SolveConfig(backend="no_indicator_probe", encoding="indicator"), registry=registry)  # before any build
 
 
 def test_cvxpy_backend_refuses_indicator_models() -> None:
