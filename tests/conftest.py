@@ -239,3 +239,21 @@ def solved_tiny() -> tuple[Scene, Result]:
     """The go-around scene solved once by SCIP for the whole session (tests using it are ``solver``)."""
     scene = go_around_scene()
     return scene, modcore.solve(scene, time_limit=SOLVER_TIME_LIMIT)
+
+
+# ---- tests leave no files behind ------------------------------------------------------------
+REPO_ROOT = Path(__file__).resolve().parent.parent
+_ROOT_BEFORE: set[str] = set()
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Remember what the repository's top folder holds, to catch tests that write into it."""
+    _ROOT_BEFORE.update(p.name for p in REPO_ROOT.iterdir())
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Fail the run when a test left a new file in the repository's top folder (write to tmp_path)."""
+    left = sorted({p.name for p in REPO_ROOT.iterdir()} - _ROOT_BEFORE - {".pytest_cache", ".hypothesis"})
+    if left and _ROOT_BEFORE:
+        print(f"\nconftest: tests left files in {REPO_ROOT}: {', '.join(left)} (write them under tmp_path)")
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED

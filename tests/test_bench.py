@@ -235,7 +235,8 @@ def test_bench_cli_runs_a_small_matrix(tmp_path: Path, tiny_file: Path) -> None:
     assert sqlite3.connect(db).execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
 
 
-def test_bench_cli_refuses_bad_input_in_one_line(tmp_path: Path) -> None:
+def test_bench_cli_refuses_bad_input_in_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # a refused run must not leave the default store behind in the working folder
     code, out, err = run_cli(["bench", "--scene", str(tmp_path / "missing.toml")])
     assert code == 2 and err.startswith("modcore: error: bench: cannot read scene")
     code, out, err = run_cli(["bench"])

@@ -226,11 +226,6 @@ def cached(key: tuple[Any, ...], compute: Callable[[], _Value]) -> _Value:
     return _CACHE[key]  # type: ignore[no-any-return]
 
 
-def clear_cache() -> None:
-    """Forget every cached solve."""
-    _CACHE.clear()
-
-
 def relative_error(value: float, expected: float) -> float:
     """``|value - expected| / max(|expected|, 1e-9)``."""
     return abs(value - expected) / max(abs(expected), 1e-9)
