@@ -10,9 +10,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping
+from typing import TYPE_CHECKING, Iterable, Mapping
 
 from modcore.errors import SceneError
+from modcore.shapes import AREA_TOLERANCE, bounding_half_size, inside_depth, is_strictly_convex, rectangle_outline
+from modcore.shapes import separation_sides, signed_area
+
+if TYPE_CHECKING:
+    import numpy as np
 
 AXES = ("x", "y", "theta")
 """Names of the obstacle state components (eq. obs_dyn)."""
@@ -21,6 +26,9 @@ Interval = tuple[float, float]
 
 SCENE_TOLERANCE = 1e-5
 """Slack allowed when checking a start against bounds and obstacles (solver tolerance)."""
+
+SHAPES = ("square", "rectangle", "polygon")
+"""The obstacle shapes: ``radius`` alone, ``half_extents`` (axis-aligned) and ``vertices`` (convex, fixed only)."""
 
 
 @dataclass(frozen=True)
@@ -61,12 +69,66 @@ class ObstacleSpec:
 
     name: str
     position: tuple[float, float]
-    radius: float
+    radius: float | None
     s_max: float
     s_bounds: Mapping[str, Interval] = field(default_factory=dict)
     bounds: Mapping[str, Interval] = field(default_factory=dict)
     weight: float = 1.0
     theta: float = 0.0
+    half_extents: tuple[float, float] | None = None
+    vertices: tuple[tuple[float, float], ...] | None = None
+    group: str | None = None
+
+    def __post_init__(self) -> None:
+        """Normalise the shape: tuples, vertices counter-clockwise, ``radius`` None -> the bounding square's half-size.
+
+        Malformed values are left as they are, for :func:`validate_scene` to refuse with the key named.
+        """
+        if self.half_extents is not None and _is_sequence(self.half_extents, 2) and _all_finite(self.half_extents):
+            object.__setattr__(self, "half_extents", (float(self.half_extents[0]), float(self.half_extents[1])))
+        if self.vertices is not None and _is_sequence(self.vertices) and len(self.vertices) >= 3 and all(
+            _is_sequence(v, 2) and _all_finite(v) for v in self.vertices
+        ):
+            vertices = tuple((float(v[0]), float(v[1])) for v in self.vertices)
+            if signed_area(vertices) < 0:
+                vertices = vertices[::-1]
+            object.__setattr__(self, "vertices", vertices)
+        if self.radius is None and self.shape != "square" and self._shape_well_formed():
+            object.__setattr__(self, "radius", bounding_half_size(self.outline))
+
+    def _shape_well_formed(self) -> bool:
+        if self.vertices is not None:
+            return isinstance(self.vertices, tuple) and all(isinstance(v, tuple) for v in self.vertices)
+        return isinstance(self.half_extents, tuple) and _all_finite(self.half_extents)
+
+    @property
+    def shape(self) -> str:
+        """``"polygon"`` with ``vertices``, ``"rectangle"`` with ``half_extents``, else ``"square"`` (of ``radius``)."""
+        if self.vertices is not None:
+            return "polygon"
+        if self.half_extents is not None:
+            return "rectangle"
+        return "square"
+
+    @property
+    def extents(self) -> tuple[float, float]:
+        """Half-extents ``(hx, hy)`` of the axis-aligned box centred on the position that holds the shape.
+
+        ``(radius, radius)`` for a square, ``half_extents`` for a rectangle,
+        the largest ``|x|`` and ``|y|`` of the vertices for a polygon.
+        """
+        if self.vertices is not None:
+            return (max(abs(v[0]) for v in self.vertices), max(abs(v[1]) for v in self.vertices))
+        if self.half_extents is not None:
+            return (float(self.half_extents[0]), float(self.half_extents[1]))
+        return (float(self.radius), float(self.radius))  # type: ignore[arg-type]
+
+    @property
+    def outline(self) -> tuple[tuple[float, float], ...]:
+        """The shape's vertex offsets from the position, counter-clockwise (four corners for a square or rectangle)."""
+        if self.vertices is not None:
+            return tuple(self.vertices)
+        return rectangle_outline(*self.extents)
 
     @property
     def start_state(self) -> tuple[float, float, float]:
@@ -94,6 +156,8 @@ class Scene:
     obstacles: tuple[ObstacleSpec, ...] = ()
     weights: Weights = field(default_factory=Weights)
     source: str | None = field(default=None, compare=False)
+    obstacle_contacts: bool = False
+    continuous_safety: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
@@ -109,8 +173,46 @@ class Scene:
         return dataclasses.replace(self, **changes)
 
     def separation(self, obstacle: ObstacleSpec) -> float:
-        """Required square separation ``r_robot + r_i`` for one obstacle."""
+        """Required square separation ``r_robot + r_i`` for one obstacle (of its bounding square, for a shape)."""
         return self.robot.radius + obstacle.radius
+
+    def separation_sides(self, obstacle: ObstacleSpec) -> tuple["np.ndarray", "np.ndarray"]:
+        """The sides ``n_j . (p - o) >= c_j`` keeping the robot's square clear of ``obstacle`` (one per edge of the sum).
+
+        A square or rectangle gives the four axis sides (right of, left of,
+        above, below) with ``c = r_robot + hx`` or ``r_robot + hy``; a polygon
+        one side per edge of its Minkowski sum with the robot's square.
+        """
+        r = self.robot.radius
+        if obstacle.shape == "polygon":
+            return separation_sides((r, r), second_outline=obstacle.outline)
+        return separation_sides((r, r), obstacle.extents)
+
+    def contact_pairs(self) -> list[tuple[int, int]]:
+        """Obstacle pairs ``(a, b)`` kept apart when ``obstacle_contacts`` is on, ``a`` never a polygon.
+
+        Every pair but those of one rigid ``group`` and those of two fixed
+        obstacles (which cannot move); empty with the key off.
+        """
+        if not self.obstacle_contacts:
+            return []
+        pairs = []
+        for b, second in enumerate(self.obstacles):
+            for a in range(b):
+                first = self.obstacles[a]
+                if first.group is not None and first.group == second.group:
+                    continue
+                if first.is_fixed and second.is_fixed:
+                    continue
+                pairs.append((b, a) if first.shape == "polygon" else (a, b))
+        return pairs
+
+    def contact_sides(self, a: int, b: int) -> tuple["np.ndarray", "np.ndarray"]:
+        """The sides ``n_j . (o_a - o_b) >= c_j`` keeping obstacle ``a`` (not a polygon) clear of obstacle ``b``."""
+        first, second = self.obstacles[a], self.obstacles[b]
+        if second.shape == "polygon":
+            return separation_sides(first.extents, second_outline=second.outline)
+        return separation_sides(first.extents, second.extents)
 
 
 def _fail(scene: Scene, key: str, message: str) -> None:
@@ -136,6 +238,11 @@ def _check_finite(scene: Scene, key: str, value: object) -> None:
 def _check_finite_all(scene: Scene, key: str, values: Iterable[object]) -> None:
     for v in values:
         _check_finite(scene, key, v)
+
+
+def _all_finite(values: Iterable[object]) -> bool:
+    """True when every value is a finite real number (not a bool)."""
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) and is_finite_number(v) for v in values)
 
 
 def _check_nonnegative(scene: Scene, key: str, value: float) -> None:
@@ -200,9 +307,29 @@ def validate_scene(scene: Scene) -> None:
     for wname in ("alpha_r", "alpha_o", "alpha_re"):
         _check_nonnegative(scene, f"weights.{wname}", getattr(scene.weights, wname))
     _validate_robot(scene)
+    for key in ("obstacle_contacts", "continuous_safety"):
+        if not isinstance(getattr(scene, key), bool):
+            _fail(scene, key, f"must be true or false, got {getattr(scene, key)!r}")
     seen: dict[str, int] = {}
     for index, obstacle in enumerate(scene.obstacles):
         _validate_obstacle(scene, index, obstacle, seen)
+    _validate_contacts(scene)
+
+
+def _validate_contacts(scene: Scene) -> None:
+    """Refuse obstacles that already overlap at the start when contacts are on (not of one group, not both fixed)."""
+    for a, b in scene.contact_pairs():
+        first, second = scene.obstacles[a], scene.obstacles[b]
+        normals, offsets = scene.contact_sides(a, b)
+        offset = (first.position[0] - second.position[0], first.position[1] - second.position[1])
+        depth = inside_depth(offset, normals, offsets)
+        if depth > SCENE_TOLERANCE:
+            _fail(
+                scene,
+                "obstacle_contacts",
+                f"obstacles {first.name!r} and {second.name!r} overlap at the start (by {depth:g}); "
+                "move them apart or give them one group to move as one rigid body",
+            )
 
 
 def _validate_robot(scene: Scene) -> None:
@@ -238,7 +365,7 @@ def _validate_obstacle(scene: Scene, index: int, obstacle: ObstacleSpec, seen: d
     seen[obstacle.name] = index
     _check_point(scene, f"{key}.position", obstacle.position)
     _check_finite(scene, f"{key}.theta", obstacle.theta)
-    _check_nonnegative(scene, f"{key}.radius", obstacle.radius)
+    _validate_shape(scene, key, obstacle)
     _check_nonnegative(scene, f"{key}.s_max", obstacle.s_max)
     _check_nonnegative(scene, f"{key}.weight", obstacle.weight)
     _check_box(scene, f"{key}.s_bounds", obstacle.s_bounds, AXES)
@@ -250,11 +377,49 @@ def _validate_obstacle(scene: Scene, index: int, obstacle: ObstacleSpec, seen: d
     axis = _inside(obstacle.bounds, state)
     if axis is not None:
         _fail(scene, f"{key}.position", f"lies outside its bounds.{axis} {list(obstacle.bounds[axis])}")
-    gap = max(abs(scene.robot.start[0] - obstacle.position[0]), abs(scene.robot.start[1] - obstacle.position[1]))
-    needed = scene.separation(obstacle)
-    if gap < needed - SCENE_TOLERANCE:
-        _fail(
-            scene,
-            "robot.start",
-            f"lies inside obstacle {obstacle.name!r}'s square (distance {gap:g} < r_robot + r_i = {needed:g})",
-        )
+    if obstacle.group is not None and (not isinstance(obstacle.group, str) or not obstacle.group):
+        _fail(scene, f"{key}.group", f"must be a non-empty string, got {obstacle.group!r}")
+    if obstacle.shape == "polygon" and not obstacle.is_fixed:
+        _fail(scene, f"{key}.vertices", "a polygon must be fixed (s_max = 0, or s_bounds x and y = [0, 0])")
+    if obstacle.shape == "square":
+        gap = max(abs(scene.robot.start[0] - obstacle.position[0]), abs(scene.robot.start[1] - obstacle.position[1]))
+        needed = scene.separation(obstacle)
+        if gap < needed - SCENE_TOLERANCE:
+            _fail(
+                scene,
+                "robot.start",
+                f"lies inside obstacle {obstacle.name!r}'s square (distance {gap:g} < r_robot + r_i = {needed:g})",
+            )
+        return
+    normals, offsets = scene.separation_sides(obstacle)
+    offset = (scene.robot.start[0] - obstacle.position[0], scene.robot.start[1] - obstacle.position[1])
+    depth = inside_depth(offset, normals, offsets)
+    if depth > SCENE_TOLERANCE:
+        _fail(scene, "robot.start", f"lies inside obstacle {obstacle.name!r}'s {obstacle.shape} (by {depth:g})")
+
+
+def _validate_shape(scene: Scene, key: str, obstacle: ObstacleSpec) -> None:
+    """The shape keys: one of radius / half_extents / vertices, well formed; radius the bounding half-size of a shape."""
+    if obstacle.half_extents is not None and obstacle.vertices is not None:
+        _fail(scene, f"{key}.vertices", "give half_extents (a rectangle) or vertices (a polygon), not both")
+    if obstacle.half_extents is not None:
+        if not _is_sequence(obstacle.half_extents, 2):
+            _fail(scene, f"{key}.half_extents", f"must be [hx, hy], got {obstacle.half_extents!r}")
+        for value in obstacle.half_extents:
+            _check_nonnegative(scene, f"{key}.half_extents", value)
+    if obstacle.vertices is not None:
+        if not _is_sequence(obstacle.vertices) or len(obstacle.vertices) < 3:
+            _fail(scene, f"{key}.vertices", f"must be at least 3 points [[x, y], ...], got {obstacle.vertices!r}")
+        for vertex in obstacle.vertices:
+            _check_point(scene, f"{key}.vertices", vertex)
+        if abs(signed_area(obstacle.vertices)) <= AREA_TOLERANCE or not is_strictly_convex(obstacle.vertices):
+            _fail(scene, f"{key}.vertices", "must be a convex polygon with no repeated, collinear or crossing "
+                                            f"vertices, got {[list(v) for v in obstacle.vertices]}")
+    if obstacle.radius is None:
+        _fail(scene, f"{key}.radius", "missing: give radius (a square), half_extents or vertices")
+    _check_nonnegative(scene, f"{key}.radius", obstacle.radius)
+    if obstacle.shape != "square":
+        bound = bounding_half_size(obstacle.outline)
+        if abs(obstacle.radius - bound) > 1e-9 * max(1.0, bound):
+            _fail(scene, f"{key}.radius", f"of a {obstacle.shape} is its bounding square's half-size {bound:g}, "
+                                          f"got {obstacle.radius!r}; leave it out (None) to have it derived")

@@ -14,10 +14,12 @@ from typing import Any, Collection, Mapping
 from modcore.errors import SceneError
 from modcore.scene import AXES, ObstacleSpec, RobotSpec, Scene, Weights, is_finite_number
 
-_TOP_KEYS = {"name", "horizon", "tau", "weights", "robot", "obstacles", "description"}
+_TOP_KEYS = {"name", "horizon", "tau", "weights", "robot", "obstacles", "description", "obstacle_contacts",
+             "continuous_safety"}
 _WEIGHT_KEYS = {"alpha_r", "alpha_o", "alpha_re"}
 _ROBOT_KEYS = {"model", "radius", "start", "goal", "u_max", "v_max", "bounds", "start_state"}
-_OBSTACLE_KEYS = {"name", "position", "radius", "s_max", "s_bounds", "bounds", "weight", "theta"}
+_OBSTACLE_KEYS = {"name", "position", "radius", "s_max", "s_bounds", "bounds", "weight", "theta", "half_extents",
+                  "vertices", "group"}
 
 _MISSING = object()
 
@@ -85,6 +87,34 @@ class _Reader:
                 raise self.fail(key, f"must be finite, got {item!r}")
         return tuple(float(v) for v in value)
 
+    def boolean(self, key: str, default: Any = _MISSING) -> bool:
+        value = self.get(key, default)
+        if not isinstance(value, bool):
+            raise self.fail(key, f"must be true or false, got {type(value).__name__} {value!r}")
+        return value
+
+    def points(self, key: str) -> tuple[tuple[float, ...], ...] | None:
+        """An optional array of [x, y] points (polygon vertices)."""
+        value = self.get(key, None)
+        if value is None:
+            return None
+        if not isinstance(value, list):
+            raise self.fail(key, f"must be an array of [x, y] points, got {type(value).__name__} {value!r}")
+        points = []
+        for index, item in enumerate(value):
+            label = f"{key}[{index}]"
+            points.append(_Reader(self.source, {label: item}, self.prefix, {label}).vector(label))
+        return tuple(points)  # type: ignore[arg-type]
+
+    def shape_radius(self) -> float | None:
+        """``radius``: required for a square; left out for a rectangle or polygon (it is then derived)."""
+        shaped = [k for k in ("half_extents", "vertices") if k in self.table]
+        if not shaped:
+            return self.number("radius")
+        if "radius" in self.table:
+            raise self.fail("radius", f"give radius (a square) or {shaped[0]}, not both")
+        return None
+
     def table_of(self, key: str, allowed: set[str]) -> "_Reader":
         value = self.get(key, {})
         if not isinstance(value, dict):
@@ -137,12 +167,15 @@ def scene_from_dict(data: Mapping[str, Any], source: str = "<scene>", known_mode
             ObstacleSpec(
                 name=reader.string("name"),
                 position=reader.vector("position"),  # type: ignore[arg-type]
-                radius=reader.number("radius"),
+                radius=reader.shape_radius(),
                 s_max=reader.number("s_max"),
                 s_bounds=reader.box("s_bounds", AXES),
                 bounds=reader.box("bounds", AXES),
                 weight=reader.number("weight", 1.0),
                 theta=reader.number("theta", 0.0),
+                half_extents=reader.vector("half_extents", 2, None),  # type: ignore[arg-type]
+                vertices=reader.points("vertices"),  # type: ignore[arg-type]
+                group=reader.string("group", None) if "group" in reader.table else None,
             )
         )
     return Scene(
@@ -153,6 +186,8 @@ def scene_from_dict(data: Mapping[str, Any], source: str = "<scene>", known_mode
         robot=robot,
         obstacles=tuple(obstacles),
         source=source,
+        obstacle_contacts=top.boolean("obstacle_contacts", False),
+        continuous_safety=top.boolean("continuous_safety", False),
     )
 
 
