@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from modcore.plugin import PluginRegistry, hookimpl
 
-from modcore_tight_bigm.encoding import TightBigMEncoding
+from modcore_clearance.encoding import ClearanceEncoding
 
 
 @hookimpl
 def modcore_register_encodings(registry: PluginRegistry) -> None:
-    """Register the tight big-M encoding as ``tight_bigm``."""
-    registry.add_encoding(TightBigMEncoding)
+    """Register the clearance encoding as ``clearance``."""
+    registry.add_encoding(ClearanceEncoding)
