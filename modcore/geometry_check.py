@@ -151,14 +151,14 @@ class GeometryReport:
             lines.append(f"geometry check (shapely) passed: the robot clears every obstacle shape at every step{tail}")
         cut = self.deepest_cut
         if cut is not None and not self.continuous_safety:
-            where = f"at ({cut.point[0]:.2f}, {cut.point[1]:.2f})" if cut.point else ""
-            others = len(self.corner_cuts) - 1
-            more = f"; {others} more cut{'s' if others > 1 else ''} (see the plot)" if others else ""
+            count = len(self.corner_cuts)
+            where = f" at ({cut.point[0]:.2f}, {cut.point[1]:.2f})" if cut.point else ""
             lines.append(
-                f"corner cut: between steps {cut.step} and {cut.step + 1} the robot's straight motion passes "
-                f"{cut.depth:.2f} m into obstacle {cut.second!r} {where}{more}; the paper's model checks the "
-                f"steps only. Solve with --continuous-safety (or continuous_safety = true) to forbid it."
-            )
+                f"corner cut: the robot's straight motion between steps passes into an obstacle "
+                f"{'once' if count == 1 else f'{count} times'}; deepest {cut.depth:.2f} m into {cut.second!r} "
+                f"between steps {cut.step} and {cut.step + 1}{where} (the paper's model checks the steps only)")
+            lines.append("  --continuous-safety (or continuous_safety = true in the scene) keeps the robot clear "
+                         "along every step")
         elif self.robot_between_steps is not None and not self.failures:
             lines.append(f"between steps: no corner cut (closest {self.robot_between_steps.clearance:.3g} m)")
         new = self.new_obstacle_overlaps

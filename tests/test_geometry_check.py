@@ -94,7 +94,9 @@ def test_a_corner_cut_between_steps_has_its_exact_depth_and_place():
     assert (cut.second, cut.step, cut.clearance, cut.t) == ("S", 1, pytest.approx(-0.25), pytest.approx(0.375))
     assert cut.point == pytest.approx((-0.75, 0.75))
     assert report.ok  # continuous safety off: reported, not a failure
-    assert any("--continuous-safety" in line and "0.25 m" in line for line in report.summary_lines())
+    words = "\n".join(report.summary_lines())
+    assert "deepest 0.25 m into 'S' between steps 1 and 2 at (-0.75, 0.75)" in words
+    assert "--continuous-safety" in words
     strict = check_geometry(scene.replace(continuous_safety=True), result_of(scene, [(-1.5, 0.0), (0.5, 2.0)], {}))
     assert not strict.ok and "continuous_safety" in strict.failures[0]
 
@@ -233,3 +235,43 @@ def test_the_exact_deepest_point_of_a_segment_beats_dense_sampling(points, start
     assert clearance[0] >= samples.min() - step - 1e-9
     at_t = signed_clearance(np.array(start) + t[0] * (np.array(end) - np.array(start)), region)
     assert at_t == pytest.approx(clearance[0], abs=1e-9)
+
+
+# ---- the report: CLI summary and plot ------------------------------------------------------
+
+
+def corner_cut_case():
+    scene = scene_of([square("S", 0.0, 0.0, 1.0)], robot_radius=0.0)
+    result = result_of(scene, [(-1.5, 0.0), (0.5, 2.0)], {})
+    result.objective = result.J_r = result.J_o = 0.0
+    return scene, result
+
+
+def test_the_solve_summary_tells_the_corner_cut_in_words():
+    import argparse
+
+    from modcore.cli.solve import summary
+
+    scene, result = corner_cut_case()
+    result.verification = verify(scene, result).to_dict()
+    text = summary(scene, result, argparse.Namespace(json=None, plot=None))
+    assert "min clearance between steps" not in text
+    assert "corner cut" in text and "deepest 0.25 m into 'S' between steps 1 and 2" in text
+    assert "--continuous-safety" in text
+
+
+def test_the_plot_marks_the_corner_cut_in_red():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from modcore.plot import draw_result
+
+    scene, result = corner_cut_case()
+    figure, ax = plt.subplots()
+    draw_result(ax, scene, result)
+    red = [line for line in ax.lines if line.get_color() == "red"]
+    plt.close(figure)
+    assert any(line.get_marker() == "x" and list(line.get_xdata()) == pytest.approx([-0.75]) for line in red)
+    assert any(list(line.get_xdata()) == pytest.approx([-1.5, 0.5]) for line in red)  # the step's segment

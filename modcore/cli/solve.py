@@ -97,7 +97,10 @@ def summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no-
         from modcore.verify import Verification
 
         v = result.verification
+        if v:  # the clearance between steps is told in words by the geometric check below
+            v = {**v, "min_clearance_between_steps": None}
         lines.append("  " + Verification(**v).summary() if v else "  not verified")
+        lines += geometry_lines(scene, result)
     elif result.message:
         lines.append(f"  {result.message}")
     lines += slicing_lines(result)
@@ -105,6 +108,13 @@ def summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no-
         if target:
             lines.append(f"  {label} written to {target}")
     return "\n".join(lines)
+
+
+def geometry_lines(scene, result) -> list[str]:  # type: ignore[no-untyped-def]
+    """The shapely verifier's verdict in plain words: corner cuts (with the flag that removes them), overlaps."""
+    from modcore.geometry_check import check_geometry
+
+    return ["  " + line for line in check_geometry(scene, result).summary_lines()]
 
 
 def slicing_lines(result) -> list[str]:  # type: ignore[no-untyped-def]
