@@ -4,14 +4,18 @@
     python benchmarks/backends.py examples/scenes/fig2.toml --backends scip,cpsat --repeats 5 --time-limit 60
     python benchmarks/backends.py --json backends.json  # also keep every run
 
-Every run is ``modcore solve SCENE --backend NAME --time-limit T --json ...``
-in a child process of its own, exactly what a user runs, so a native crash
-(SCIP's Ipopt heuristic has been seen to corrupt the heap) costs one run,
-not the sweep, and every objective is one the verifier accepted.  The wall
+Every run is a cell of a ``modcore bench`` matrix, one named configuration
+per backend, in a child process of its own (``modcore.bench.runner``, killed
+after 1.5 T + 30 s), so a native crash (SCIP's Ipopt heuristic has been seen
+to corrupt the heap) costs one run, not the sweep, and every objective is one
+the verifier accepted.  The wall
 time is the planner's solve time (the backend, its polish and, for CP-SAT,
 its discretisation; not the import of Python or of the solver), the median
 over the repeats; the objective is the median too, with its spread over the
 repeats when they differ, and the status lists every status seen.
+``--set KEY=VALUE`` sets a solve config key (``modcore/config.py``) for every
+run, e.g. ``--set polish=true``; ``--store FILE`` keeps the runs (finished
+ones are not run again).
 """
 
 from __future__ import annotations
@@ -19,48 +23,45 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
-import tempfile
-import time
+import tomllib
 from pathlib import Path
 from typing import Any
+
+from modcore.bench.matrix import Matrix
+from modcore.bench.runner import run_cells
+from modcore.bench.store import decode_result
+from modcore.errors import ModcoreError
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENES = ("fig2.toml", "corridor.toml", "corridor_oneway.toml")
 DEFAULT_BACKENDS = ("scip", "cvxpy", "cpsat")
+BACKEND_DETAILS = ("discretised_objective", "polished_objective", "cpsat_status", "solver_status", "scip_status")
+"""The backends' own extras (``Result.extra["backend"]``) a run keeps."""
 
 
-def run_once(scene: Path, backend: str, time_limit: float, extra: list[str]) -> dict[str, Any]:
-    """One ``modcore solve`` in a child process; its result file as a dict, or what went wrong."""
-    with tempfile.TemporaryDirectory() as folder:
-        out = Path(folder) / "result.json"
-        command = [sys.executable, "-m", "modcore.cli", "solve", str(scene), "--backend", backend,
-                   "--time-limit", str(time_limit), "--json", str(out), "--quiet", *extra]
-        start = time.perf_counter()
-        try:
-            proc = subprocess.run(command, capture_output=True, text=True, timeout=3 * time_limit + 60)
-        except subprocess.TimeoutExpired:
-            return {"status": "killed", "solve_seconds": None, "objective": None,
-                    "process_seconds": time.perf_counter() - start}
-        elapsed = time.perf_counter() - start
-        if not out.exists():
-            reason = "crashed" if proc.returncode < 0 else "error"
-            return {"status": reason, "solve_seconds": None, "objective": None, "process_seconds": elapsed,
-                    "message": (proc.stderr or proc.stdout).strip()[-300:]}
-        data = json.loads(out.read_text())
-        return {
-            "status": data.get("status"),
-            "objective": data.get("objective"),
-            "solve_seconds": data.get("solve_seconds"),
-            "process_seconds": elapsed,
-            "verified": (data.get("verification") or {}).get("ok"),
-            "mip_gap": data.get("mip_gap"),
-            "message": data.get("message", "")[:300],
-            "backend_details": {k: v for k, v in (data.get("extra", {}).get("backend") or {}).items()
-                                if k in ("discretised_objective", "polished_objective", "cpsat_status", "solver_status",
-                                         "scip_status")},
-        }
+def run_of(row: dict[str, Any]) -> dict[str, Any]:
+    """A stored run as this benchmark's record (the keys of its ``--json`` file)."""
+    result = decode_result(row) or {}
+    details = (result.get("extra") or {}).get("backend") or {}
+    return {
+        "status": row["status"], "objective": row["objective"], "solve_seconds": row["solve_seconds"],
+        "process_seconds": row["elapsed_seconds"],
+        "verified": None if row["verified"] is None else bool(row["verified"]),
+        "mip_gap": row["mip_gap"], "message": (row["message"] or "")[:300],
+        "backend_details": {k: v for k, v in details.items() if k in BACKEND_DETAILS},
+    }
+
+
+def setting(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` with VALUE a TOML value (a bare word is a string)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value
 
 
 def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -105,8 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-limit", type=float, default=30.0, help="seconds per run (default 30)")
     parser.add_argument("--json", help="write every run and the summary here")
     parser.add_argument("--table-from", metavar="JSON", help="print the table of an earlier --json file, run nothing")
-    parser.add_argument("--solve-arg", action="append", default=[], metavar="ARG",
-                        help="extra argument for 'modcore solve' (repeatable), e.g. --solve-arg=--polish")
+    parser.add_argument("--set", type=setting, action="append", default=[], metavar="KEY=VALUE",
+                        help="a solve config key for every run (repeatable), e.g. --set polish=true")
+    parser.add_argument("--store", help="keep the runs in this SQLite store (finished runs are not run again)")
     args = parser.parse_args(argv)
     if args.table_from:
         data = json.loads(Path(args.table_from).read_text())
@@ -114,21 +116,19 @@ def main(argv: list[str] | None = None) -> int:
         print(table(rows, data["repeats"], data["time_limit"]))
         return 0
     scenes = [Path(s) for s in args.scenes] or [ROOT / "examples" / "scenes" / name for name in DEFAULT_SCENES]
-    missing = [str(s) for s in scenes if not s.exists()]
-    if missing:
-        parser.error(f"no such scene file: {', '.join(missing)}")
     backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    try:
+        matrix = Matrix(scenes=tuple(str(s.resolve()) for s in scenes), time_limit=args.time_limit,
+                        repeats=args.repeats, name="backends",
+                        configs=tuple({"name": b, "backend": b, **dict(args.set)} for b in backends))
+        cells = matrix.cells()
+    except ModcoreError as exc:
+        parser.error(str(exc))
+    stored = run_cells(cells, args.store)
     rows, record = [], []
     for scene in scenes:
         for backend in backends:
-            runs = []
-            for repeat in range(args.repeats):
-                run = run_once(scene, backend, args.time_limit, args.solve_arg)
-                runs.append(run)
-                seconds = run["solve_seconds"]
-                print(f"{scene.stem:18s} {backend:8s} run {repeat + 1}/{args.repeats}: {run['status']:11s} "
-                      f"J = {run['objective']!s:22.22s} {'n/a' if seconds is None else f'{seconds:.2f} s'}",
-                      file=sys.stderr, flush=True)
+            runs = [run_of(r) for r in stored if r["scene_file"] == str(scene.resolve()) and r["config_name"] == backend]
             summary = summarise(runs)
             rows.append((scene.stem, backend, summary))
             record.append({"scene": str(scene), "backend": backend, "runs": runs, "summary": summary})

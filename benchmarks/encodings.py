@@ -1,7 +1,7 @@
 """Collision encodings and exact strategies side by side with SCIP: time to prove, bounds, gaps, anytime.
 
-For every scene, every configuration of ``CONFIGS`` (an encoding, or the
-warm-started exact strategy) solves the exact problem with SCIP (threads 1)
+For every scene, every configuration of ``benchmarks/encodings.toml`` (an
+encoding, or the warm-started exact strategy) solves the exact problem with SCIP (threads 1)
 under the same time limit; the uniform-slicing baselines ``uniform-m2`` ..
 ``uniform-m5`` (paper big-M) run too, for the anytime comparison only.  The
 markdown has two tables per scene:
@@ -17,14 +17,18 @@ markdown has two tables per scene:
   is marked ``MISMATCH`` and listed at the end.
 * "anytime": at 10, 30, 60, 120 s (up to the limit) the best incumbent of each
   exact configuration by then (from SCIP's incumbent trace,
-  ``extra.anytime.incumbents``; without one only the first and the final
+  ``BackendResult.incumbents``; without one only the first and the final
   incumbent are known), next to the best uniform-m objective whose whole solve
   took no longer.
 
-Every run is ``python -m modcore.cli solve SCENE --config CFG.toml --time-limit T
---json OUT --quiet`` in a child process of its own (as ``benchmarks/backends.py``):
-a crash or a hang (killed after 3 T + 60 s) is recorded, not fatal.  Runs
-are sequential, one SCIP at a time.  Reproduce (from the repository root):
+The configurations are the named ``configs`` of ``benchmarks/encodings.toml``
+(a ``modcore bench`` matrix; those with uniform slicing and m > 1 are the
+baselines), and every run is one of its cells, run by ``modcore.bench.runner``
+in a child process of its own: a crash or a hang (killed after 1.5 T + 30 s)
+is recorded, not fatal.  The anytime fields are the store's typed columns
+(``BackendResult.root_bound``, ``incumbents``, first incumbent); the answer's
+model size and the warm start are read from the stored result.  Runs are
+sequential, one SCIP at a time.  Reproduce (from the repository root):
 
     python benchmarks/make_encoding_scenes.py      # benchmarks/scenes/*.toml
     python benchmarks/encodings.py --time-limit 120 --json encodings.json \\
@@ -39,58 +43,19 @@ import argparse
 import csv
 import json
 import math
-import re
 import statistics
-import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Iterable, Mapping
+
+from modcore.bench.matrix import Matrix, load_matrix, with_overrides
+from modcore.bench.runner import run_cells
+from modcore.bench.store import decode_result, stored_incumbents
+from modcore.errors import ModcoreError
 
 ROOT = Path(__file__).resolve().parent.parent
-
-DEFAULT_SCENES = (
-    "examples/scenes/corridor.toml", "examples/scenes/fig2.toml", "benchmarks/scenes/grid9.toml",
-    "benchmarks/scenes/grid16.toml", "benchmarks/scenes/grid25.toml", "examples/scenes/square.toml",
-    "benchmarks/scenes/random20.toml",
-)
-COMMON: dict[str, Any] = {"backend": "scip", "encoding": "bigm", "slicing": "uniform", "slices": 1, "threads": 1}
-"""Every run's config starts from this; a configuration overrides keys of it."""
-
-NO_NLP_HEURISTICS = {"heuristics/subnlp/freq": -1, "heuristics/nlpdiving/freq": -1}
-"""SCIP's NLP heuristics (Ipopt on the epigraph and cone rows) switched off."""
-
-CONFIGS: dict[str, dict[str, Any]] = {
-    "bigm": {"encoding": "bigm"},
-    "bigm-tight": {"encoding": "bigm-tight"},
-    "log2": {"encoding": "log2"},
-    "indicator": {"encoding": "indicator"},
-    "lazy": {"encoding": "lazy", "encoding_options": {"base": "bigm-tight"}},
-    "segment": {"encoding": "segment"},
-    "warmstart+bigm-tight": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 2},
-    "warmstart-nocap": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 2,
-                        "slicing_options": {"cap": False}},
-    "warmstart+bigm": {"encoding": "bigm", "slicing": "warmstart", "slices": 2},
-    "warmstart+cpsat": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 2,
-                        "slicing_options": {"incumbent": "both"}},
-    "warmstart+lazy": {"encoding": "lazy", "encoding_options": {"base": "bigm-tight"}, "slicing": "warmstart",
-                       "slices": 2},
-    "hull": {"encoding": "hull"},
-    "hull-all": {"encoding": "hull", "encoding_options": {"pairs": "all"}},
-    "warmstart+hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2},
-    "warmstart+bigm-tight-m3": {"encoding": "bigm-tight", "slicing": "warmstart", "slices": 3},
-    "warmstart+tight>hull": {"encoding": "hull", "slicing": "warmstart", "slices": 2,
-                             "slicing_options": {"incumbent_encoding": "bigm-tight"}},
-    "bigm-nonlp": {"encoding": "bigm", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
-    "hull-nonlp": {"encoding": "hull", "backend_options": {"parameters": NO_NLP_HEURISTICS}},
-    "warmstart+hull-nonlp": {"encoding": "hull", "slicing": "warmstart", "slices": 2,
-                             "backend_options": {"parameters": NO_NLP_HEURISTICS}},
-}
-"""The exact configurations compared (one line each); ``bigm`` is the reference of the ratios."""
-
-BASELINES: dict[str, dict[str, Any]] = {f"uniform-m{m}": {"slicing": "uniform", "slices": m} for m in range(2, 6)}
-"""Uniform slicing with the paper's big-M: not exact, for the anytime table only."""
+MATRIX = ROOT / "benchmarks" / "encodings.toml"
+"""The scenes, the common settings (SCIP, threads 1) and the named configurations."""
 
 REFERENCE = "bigm"
 STRICTER = frozenset({"segment"})
@@ -103,41 +68,18 @@ ANYTIME_POINTS = (10.0, 30.0, 60.0, 120.0)
 # ---- running ------------------------------------------------------------------------------
 
 
-def _toml_value(value: Any) -> str:
-    """One TOML value: bool, number, string, list or inline table."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} as TOML")
+def is_baseline(config: Mapping[str, Any]) -> bool:
+    """Uniform slicing with m > 1: not exact, for the anytime table only."""
+    return config.get("slicing") == "uniform" and config.get("slices", 1) > 1
 
 
-def _toml_key(key: str) -> str:
-    """A TOML key: bare when it can be, else quoted (SCIP parameters hold '/')."""
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
-
-
-def config_toml(settings: Mapping[str, Any]) -> str:
-    """A config mapping as the TOML ``modcore solve --config`` reads: keys first, then option tables."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in settings.items() if not isinstance(v, Mapping)]
-    for table, content in settings.items():
-        if isinstance(content, Mapping):
-            lines += ["", f"[{table}]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in content.items()]
-    return "\n".join(lines) + "\n"
-
-
-def settings_of(name: str) -> dict[str, Any]:
-    """The full config mapping of a configuration or baseline."""
-    overrides = CONFIGS.get(name, BASELINES.get(name))
-    if overrides is None:
-        raise KeyError(f"unknown configuration {name!r}; known: {', '.join([*CONFIGS, *BASELINES])}")
-    return {**COMMON, **overrides}
+def configurations(matrix: Matrix) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
+    """The matrix's exact configurations and its baselines, by name, as full settings (for the JSON file)."""
+    common = {"backend": matrix.backends[0], "encoding": matrix.encodings[0], "slicing": matrix.slicings[0],
+              "slices": matrix.slices[0], "threads": matrix.threads}
+    settings = {c["name"]: {**common, **{k: v for k, v in c.items() if k != "name"}} for c in matrix.configs}
+    exact = {name: s for name, s in settings.items() if not is_baseline(s)}
+    return exact, {name: s for name, s in settings.items() if is_baseline(s)}
 
 
 def _get(data: Mapping[str, Any], dotted: str) -> Any:
@@ -150,67 +92,35 @@ def _get(data: Mapping[str, Any], dotted: str) -> Any:
     return value
 
 
-FIELDS = {
-    "status": "status", "objective": "objective", "best_bound": "best_bound", "mip_gap": "mip_gap",
-    "wall": "solve_seconds", "binaries": "model.binaries", "rows": "model.rows",
-    "build_seconds": "model.build_seconds", "nodes": "extra.nodes", "root_bound": "extra.anytime.root_bound",
-    "first_incumbent_seconds": "extra.anytime.first_incumbent_seconds",
-    "first_incumbent_objective": "extra.anytime.first_incumbent_objective",
-    "incumbents": "extra.anytime.incumbents", "verified": "verification.ok", "warm_start": "slicing.warm_start",
-    "message": "message",
-}
-"""What a run keeps from its result JSON: our name -> dotted key (missing -> None)."""
+RESULT_FIELDS = {"binaries": "model.binaries", "rows": "model.rows", "warm_start": "slicing.warm_start"}
+"""What a run takes from its stored result: the answer's model (not the largest window's), the warm start."""
 
 
-def collect(data: Mapping[str, Any]) -> dict[str, Any]:
-    """The benchmark's fields of one result JSON."""
-    run = {name: _get(data, key) for name, key in FIELDS.items()}
-    run["message"] = str(run["message"] or "")[:300]
+def run_of(row: Mapping[str, Any]) -> dict[str, Any]:
+    """A stored run as this benchmark's record (the keys of its ``--json`` file's runs)."""
+    run = {name: _get(decode_result(dict(row)) or {}, key) for name, key in RESULT_FIELDS.items()}
+    for name in ("status", "objective", "best_bound", "mip_gap", "build_seconds", "nodes", "root_bound",
+                 "first_incumbent_seconds", "first_incumbent_objective"):
+        run[name] = row[name]
+    run.update(wall=row["solve_seconds"], incumbents=[list(p) for p in stored_incumbents(dict(row))],
+               verified=None if row["verified"] is None else bool(row["verified"]),
+               message=str(row["message"] or "")[:300], process_seconds=row["elapsed_seconds"])
     return run
 
 
-def run_once(scene: Path, settings: Mapping[str, Any], time_limit: float) -> dict[str, Any]:
-    """One ``modcore solve`` in a child process with ``settings`` as its config file; what it reported."""
-    with tempfile.TemporaryDirectory() as folder:
-        config, out = Path(folder) / "config.toml", Path(folder) / "result.json"
-        config.write_text(config_toml(settings), encoding="utf-8")
-        command = [sys.executable, "-m", "modcore.cli", "solve", str(scene), "--config", str(config),
-                   "--time-limit", str(time_limit), "--json", str(out), "--quiet"]
-        start = time.perf_counter()
-        try:
-            proc = subprocess.run(command, capture_output=True, text=True, timeout=3 * time_limit + 60, cwd=ROOT)
-        except subprocess.TimeoutExpired:
-            return {"status": "killed", "process_seconds": time.perf_counter() - start}
-        elapsed = time.perf_counter() - start
-        if not out.exists():
-            return {"status": "crashed" if proc.returncode < 0 else "error", "process_seconds": elapsed,
-                    "returncode": proc.returncode, "message": (proc.stderr or proc.stdout).strip()[-300:]}
-        run = collect(json.loads(out.read_text(encoding="utf-8")))
-        run.update(process_seconds=elapsed, returncode=proc.returncode)
-        return run
-
-
-def _fmt_seconds(value: float | None) -> str:
-    return "n/a" if value is None else f"{value:.1f} s"
-
-
-def run_benchmark(scenes: Iterable[Path], configs: list[str], baselines: list[str], time_limit: float,
-                  repeats: int = 1, log: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Every configuration and baseline on every scene, ``repeats`` times each; all runs, by scene."""
-    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+def run_benchmark(matrix: Matrix, store: str | None = None) -> dict[str, Any]:
+    """Every cell of the matrix (its scenes, its configurations); all runs, by scene, as the ``--json`` data."""
+    exact, baselines = configurations(matrix)
+    rows = run_cells(matrix.cells(), store)
     results = []
-    for scene in scenes:
-        record: dict[str, Any] = {"scene": str(scene), "name": scene.stem, "runs": {}, "baselines": {}}
-        for name in [*configs, *baselines]:
-            kind = "runs" if name in configs else "baselines"
-            for repeat in range(repeats):
-                run = run_once(scene, settings_of(name), time_limit)
-                record[kind].setdefault(name, []).append(run)
-                log(f"{scene.stem:12s} {name:22s} {repeat + 1}/{repeats}: {run['status']!s:11s} "
-                    f"J = {run.get('objective')!s:20.20s} {_fmt_seconds(run.get('wall'))}")
+    for scene in matrix.scenes:
+        record: dict[str, Any] = {"scene": scene, "name": Path(scene).stem, "runs": {}, "baselines": {}}
+        for row in (r for r in rows if r["scene_file"] == scene):
+            kind = "runs" if row["config_name"] in exact else "baselines"
+            record[kind].setdefault(row["config_name"], []).append(run_of(row))
         results.append(record)
-    return {"time_limit": time_limit, "repeats": repeats,
-            "configs": {n: settings_of(n) for n in [*configs, *baselines]}, "results": results}
+    return {"time_limit": matrix.time_limit, "repeats": matrix.repeats, "configs": {**exact, **baselines},
+            "results": results}
 
 
 # ---- summarising --------------------------------------------------------------------------
@@ -433,52 +343,54 @@ def write_csv(data: Mapping[str, Any], path: Path) -> None:
 # ---- command line -------------------------------------------------------------------------
 
 
-def _names(text: str, known: Mapping[str, Any], what: str, parser: argparse.ArgumentParser) -> list[str]:
-    """A comma-separated selection, checked against ``known`` ('none' or '' selects nothing)."""
-    names = [n.strip() for n in text.split(",") if n.strip() and n.strip() != "none"]
-    unknown = [n for n in names if n not in known]
-    if unknown:
-        parser.error(f"unknown {what}: {', '.join(unknown)}; known: {', '.join(known)}")
-    return names
-
-
-def select_scenes(text: str | None, parser: argparse.ArgumentParser) -> list[Path]:
-    """The default scenes, or those named by stem (or given as paths) in ``text``."""
-    defaults = {Path(s).stem: ROOT / s for s in DEFAULT_SCENES}
-    if not text:
-        return list(defaults.values())
-    scenes = []
-    for item in (s.strip() for s in text.split(",") if s.strip()):
-        path = defaults.get(item) or Path(item)
-        if not path.exists():
-            parser.error(f"no scene {item!r}: give a stem of {', '.join(defaults)} or a TOML path")
-        scenes.append(path)
-    return scenes
+def select(matrix: Matrix, args: argparse.Namespace) -> Matrix:
+    """The matrix with the flags' scenes (stems or paths), configurations, time limit and repeats."""
+    exact, baselines = configurations(matrix)
+    names = [n.strip() for part in (args.configs or ",".join(exact), args.baselines or "")
+             for n in part.split(",") if n.strip() and n.strip() != "none"]
+    if args.baselines is None:
+        names += list(baselines)
+    scenes = None
+    if args.scenes:
+        stems = {Path(s).stem: s for s in matrix.scenes}
+        scenes = []
+        for item in (s.strip() for s in args.scenes.split(",") if s.strip()):
+            path = stems.get(item) or str(Path(item).resolve())
+            if not Path(path).exists():
+                raise ModcoreError(f"--scenes: no scene {item!r}: give a stem of {', '.join(stems)} or a TOML path")
+            scenes.append(path)
+    matrix = with_overrides(matrix, scenes=tuple(scenes) if scenes else None, time_limit=args.time_limit,
+                            repeats=args.repeats)
+    return matrix.select_configs(list(dict.fromkeys(names)))
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the flags, run (or re-read) the benchmark, write the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", help="comma-separated scene stems (or TOML paths); default: all seven")
-    parser.add_argument("--configs", default=",".join(CONFIGS),
-                        help=f"exact configurations (default: {','.join(CONFIGS)})")
-    parser.add_argument("--baselines", default=",".join(BASELINES),
-                        help="uniform-m baselines for the anytime table, or 'none'")
-    parser.add_argument("--time-limit", type=float, default=120.0, help="seconds per run (default 120)")
-    parser.add_argument("--repeats", type=int, default=1, help="runs per scene and configuration (default 1)")
+    parser.add_argument("--matrix", default=str(MATRIX), help="matrix TOML of scenes and configs (default: "
+                        "benchmarks/encodings.toml)")
+    parser.add_argument("--scenes", help="comma-separated scene stems (or TOML paths); default: the matrix's")
+    parser.add_argument("--configs", help="exact configurations (default: all of the matrix)")
+    parser.add_argument("--baselines", help="uniform-m baselines for the anytime table, or 'none' "
+                        "(default: all of the matrix)")
+    parser.add_argument("--time-limit", type=float, help="seconds per run (default: the matrix's, 120)")
+    parser.add_argument("--repeats", type=int, help="runs per scene and configuration (default 1)")
     parser.add_argument("--anytime", default=",".join(f"{p:g}" for p in ANYTIME_POINTS), help="time points, s")
     parser.add_argument("--json", help="write every run here")
     parser.add_argument("--markdown", help="write the tables here (they are printed too)")
     parser.add_argument("--csv", help="write one line per run here")
+    parser.add_argument("--store", help="keep the runs in this SQLite store (finished runs are not run again)")
     parser.add_argument("--table-from", metavar="JSON", help="render an earlier --json file, run nothing")
     args = parser.parse_args(argv)
     points = [float(p) for p in args.anytime.split(",") if p.strip()]
     if args.table_from:
         data = json.loads(Path(args.table_from).read_text(encoding="utf-8"))
     else:
-        configs = _names(args.configs, CONFIGS, "configuration", parser)
-        baselines = _names(args.baselines, BASELINES, "baseline", parser)
-        data = run_benchmark(select_scenes(args.scenes, parser), configs, baselines, args.time_limit, args.repeats)
+        try:
+            matrix = select(load_matrix(args.matrix), args)
+        except ModcoreError as exc:
+            parser.error(str(exc))
+        data = run_benchmark(matrix, args.store)
         if args.json:
             Path(args.json).write_text(json.dumps(data, indent=1), encoding="utf-8")
     text = markdown(data, points)

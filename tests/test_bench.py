@@ -15,7 +15,7 @@ from modcore.bench import runner
 from modcore.bench.matrix import Cell, Matrix, apply_axes, load_matrix, matrix_from_dict, parse_list
 from modcore.bench.report import format_table, with_epsilon
 from modcore.bench.runner import run_isolated, run_matrix
-from modcore.bench.store import Store
+from modcore.bench.store import Store, stored_incumbents
 from modcore.cli import main
 from modcore.errors import ConfigError
 from modcore.scene_io import load_scene
@@ -128,7 +128,81 @@ def test_apply_axes_swaps_the_robot_model_and_alpha_o(tiny_file: Path) -> None:
     assert apply_axes(scene, None, None) is scene
 
 
+def test_cell_keys_of_a_plain_matrix_are_those_of_older_stores() -> None:
+    """Fields added later (configs, encoding and solve options) leave the key of a cell without them unchanged."""
+    base = dict(scene_file="/x/tiny.toml", scene_name="tiny", scene_hash="0123456789ab", backend="scip",
+                encoding="bigm", slicing="uniform", robot_model=None, alpha_o=None, time_limit=10.0)
+    assert Cell(**base, slices=1).key == "e03146cb7f939b42"  # as computed before the fields existed
+    assert Cell(**base, slices=2, slicing_options={"cap": False}).key == "aedbeb19afcd2e13"
+    assert Cell(**base, slices=1, config_name="bigm").key != Cell(**base, slices=1).key
+
+
+def test_named_configs_expand_with_their_own_axes_and_options(tmp_path: Path, tiny_file: Path) -> None:
+    (tmp_path / "m.toml").write_text(
+        'scenes = ["tiny.toml"]\nbackends = ["scip", "cpsat"]\nthreads = 1\n[encoding_options.lazy]\nbase = "bigm"\n'
+        '[[configs]]\nname = "lazy"\nencoding = "lazy"\nbackend = "scip"\npolish = true\n'
+        '[[configs]]\nname = "capped"\nslicing = "capped"\nslices = 2\nslicing_options = { cap = false }\n'
+        'encoding_options = { unused = 1 }\n')
+    cells = load_matrix(tmp_path / "m.toml").cells()
+    assert [(c.config_name, c.backend, c.slicing, c.slices) for c in cells] == [
+        ("lazy", "scip", "uniform", 1), ("capped", "scip", "capped", 2), ("capped", "cpsat", "capped", 2)]
+    lazy = cells[0]
+    assert lazy.encoding_options == {"base": "bigm"} and lazy.solve_options == {"polish": True}
+    config = lazy.solve_config()
+    assert config.polish is True and config.threads == 1 and config.encoding == "lazy"
+    assert cells[1].slicing_options == {"cap": False} and cells[1].encoding_options == {"unused": 1}
+    assert Cell.from_dict(lazy.to_dict()) == lazy and len({c.key for c in cells}) == 3
+    assert "lazy" in lazy.label()
+    matrix = load_matrix(tmp_path / "m.toml")
+    assert [c["name"] for c in matrix.select_configs(["capped"]).configs] == ["capped"]
+    with pytest.raises(ConfigError, match="unknown configuration.*nope; known: lazy, capped"):
+        matrix.select_configs(["nope"])
+
+
+@pytest.mark.parametrize("configs, message", [
+    ([{"encoding": "bigm"}], r"configs\[0\]: name: every configuration needs a name"),
+    ([{"name": "a"}, {"name": "a"}], r"configs\[1\]: name: 'a' is used twice"),
+    ([{"name": "a", "time_limit": 5}], "configs.a: time_limit: set by the matrix"),
+    ([{"name": "a", "slices": 0}], "configs.a: slices: must be >= 1"),
+    ([{"name": "a", "encodings": "bigm"}], "configs.a: encodings: unknown key"),
+])
+def test_bad_named_configs_are_refused_naming_the_key(tiny_file: Path, configs: list, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        Matrix(scenes=(str(tiny_file),), configs=tuple(configs))
+
+
 # ---- store and report (no solver) --------------------------------------------------------
+
+
+def test_a_store_of_an_older_schema_stays_readable_and_gains_the_new_columns(tmp_path: Path) -> None:
+    path = tmp_path / "old.sqlite"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE runs (id INTEGER PRIMARY KEY AUTOINCREMENT, cell_key TEXT, scene TEXT, m INTEGER, "
+               "status TEXT, objective REAL, config TEXT, scene_toml TEXT)")
+    db.execute("INSERT INTO runs (cell_key, scene, m, status, objective, config) VALUES ('k', 'tiny', 1, 'optimal', "
+               "2.5, '{}')")
+    db.commit()
+    db.close()
+    with Store(path) as store:
+        (row,) = store.rows()
+        finished = store.finished_keys()
+    assert row["objective"] == 2.5 and row["root_bound"] is None and row["incumbents"] is None
+    assert stored_incumbents(row) == [] and finished == {"k"}
+
+
+def test_the_store_keeps_the_anytime_fields_verified_and_the_config_name(tmp_path: Path, tiny_file: Path) -> None:
+    cell = Matrix(scenes=(str(tiny_file),), configs=({"name": "tight", "encoding": "bigm-tight"},)).cells()[0]
+    record = {"status": "optimal", "objective": 2.0, "root_bound": 1.5, "first_incumbent_seconds": 0.1,
+              "first_incumbent_objective": 9.0, "incumbents": [[0.1, 9.0], [0.4, 2.0]], "verified": True,
+              "build_seconds": 0.01, "elapsed_seconds": 3.0}
+    with Store(tmp_path / "s.sqlite") as store:
+        store.add(cell, record)
+        (row,) = store.rows()
+        store.export_csv(tmp_path / "runs.csv")
+    assert (row["config_name"], row["root_bound"], row["verified"], row["elapsed_seconds"]) == ("tight", 1.5, 1, 3.0)
+    assert stored_incumbents(row) == [(0.1, 9.0), (0.4, 2.0)]
+    header = (tmp_path / "runs.csv").read_text().splitlines()[0].split(",")
+    assert {"config_name", "root_bound", "first_incumbent_seconds", "incumbents", "verified"} <= set(header)
 
 
 def _cell(tiny_file: Path, m: int, model: str = "single_integrator") -> Cell:
@@ -195,6 +269,18 @@ def test_a_hung_child_is_killed(tmp_path: Path, tiny_file: Path) -> None:
     assert record["status"] == "killed" and record["wall_seconds"] < 4
 
 
+def test_run_cells_returns_each_cells_latest_row_in_order(tmp_path: Path, tiny_file: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    record = json.dumps({"event": "record", "record": {"status": "optimal", "objective": 1.0}})
+    monkeypatch.setattr(runner, "CHILD_COMMAND", fake_child(tmp_path, f"cat > /dev/null; echo '{record}'"))
+    cells = Matrix(scenes=(str(tiny_file),), slices=(2, 1), time_limit=TIME_LIMIT).cells()
+    rows = runner.run_cells(cells, tmp_path / "s.sqlite", progress=None)
+    assert [r["m"] for r in rows] == [1, 2] and all(r["status"] == "optimal" for r in rows)
+    again = runner.run_cells(cells, tmp_path / "s.sqlite", progress=None)  # finished: not run again
+    assert [r["id"] for r in again] == [r["id"] for r in rows]
+    assert len(runner.run_cells(cells, None, progress=None)) == 2  # a temporary store
+
+
 def test_the_sweep_goes_on_after_crashes_and_retries_them(tmp_path: Path, tiny_file: Path,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(runner, "CHILD_COMMAND", fake_child(tmp_path, "kill -KILL $$"))
@@ -228,6 +314,13 @@ def test_bench_cli_runs_a_small_matrix(tmp_path: Path, tiny_file: Path) -> None:
         if m == 2 and status == "feasible" and statuses[(1, model)] == "optimal":
             assert epsilon is not None and epsilon >= -1e-6  # J^s >= J* against a proven optimum
     assert len(csv_file.read_text().splitlines()) == 5
+    exact = sqlite3.connect(db).execute(
+        "SELECT root_bound, first_incumbent_seconds, first_incumbent_objective, incumbents, verified, build_seconds, "
+        "objective, elapsed_seconds FROM runs WHERE m = 1 AND robot_model = 'single_integrator'").fetchone()
+    root, first_t, first_j, trace, verified, build, objective, elapsed = exact
+    trace = json.loads(trace)  # SCIP's typed anytime fields, through the child's record
+    assert root is not None and root <= objective + 1e-6 and verified == 1 and build > 0 and elapsed > 0
+    assert trace and (first_t, first_j) == tuple(trace[0]) and trace[-1][1] == pytest.approx(objective)
     assert {p.name for p in figures.iterdir()} == {"grid_single_integrator.png", "grid_double_integrator.png",
                                                    "tradeoff.png"}
     code, out, err = run_cli(argv)  # re-run: every cell is finished, nothing runs, nothing is overwritten

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import tomllib
 from pathlib import Path
 from types import ModuleType
 
 import pytest
 
-from modcore.config import config_from_dict
+from modcore.bench.matrix import load_matrix, with_overrides
 from modcore.scenegen import scene_to_toml
 from modcore.testing.references import one_obstacle
 
@@ -28,10 +27,16 @@ def _script() -> ModuleType:
     return module
 
 
-def test_every_configuration_is_a_valid_config_file() -> None:
+def test_every_configuration_of_the_matrix_is_a_valid_solve_config() -> None:
     bench = _script()
-    for name in [*bench.CONFIGS, *bench.BASELINES]:
-        config_from_dict(tomllib.loads(bench.config_toml(bench.settings_of(name))), name)
+    matrix = load_matrix(bench.MATRIX)  # each configuration is checked as a solve config when it is read
+    exact, baselines = bench.configurations(matrix)
+    assert list(baselines) == ["uniform-m2", "uniform-m3", "uniform-m4", "uniform-m5"]
+    assert bench.REFERENCE in exact and len(exact) == 19
+    assert {(c.config_name, c.solve_config().threads) for c in matrix.cells()} == {(n, 1) for n in [*exact, *baselines]}
+    lazy = next(c for c in matrix.cells() if c.config_name == "warmstart+lazy")
+    assert (lazy.encoding, lazy.encoding_options, lazy.slicing, lazy.slices) == ("lazy", {"base": "bigm-tight"},
+                                                                                "warmstart", 2)
 
 
 def test_incumbent_trace_shifts_the_exact_phase_after_the_warm_start() -> None:
@@ -49,7 +54,8 @@ def test_two_configurations_on_a_tiny_scene(tmp_path: Path) -> None:
     problem = one_obstacle()
     scene = tmp_path / "tiny.toml"
     scene.write_text(scene_to_toml(problem.scene), encoding="utf-8")
-    data = bench.run_benchmark([scene], ["bigm", "bigm-tight"], ["uniform-m2"], 10.0, log=lambda line: None)
+    matrix = with_overrides(load_matrix(bench.MATRIX), scenes=(str(scene),), time_limit=10.0)
+    data = bench.run_benchmark(matrix.select_configs(["bigm", "bigm-tight", "uniform-m2"]))
     rows = {row["config"]: row for row in bench.scene_rows(data["results"][0])}
     assert set(rows) == {"bigm", "bigm-tight"}
     assert all(row["optimal"] for row in rows.values())
@@ -64,3 +70,6 @@ def test_two_configurations_on_a_tiny_scene(tmp_path: Path) -> None:
     (tmp_path / "runs.json").write_text(json.dumps(data), encoding="utf-8")
     assert bench.main(["--table-from", str(tmp_path / "runs.json"), "--csv", str(tmp_path / "runs.csv")]) == 0
     assert len((tmp_path / "runs.csv").read_text().splitlines()) == 4  # header, two configs, one baseline
+    run = data["results"][0]["runs"]["bigm"][0]  # the typed anytime fields, through the bench's store
+    assert run["verified"] is True and run["root_bound"] <= run["objective"] + 1e-6 and run["incumbents"]
+    assert run["first_incumbent_objective"] == run["incumbents"][0][1] and run["binaries"] > 0

@@ -28,7 +28,6 @@ from typing import Any, Callable
 from modcore.backend import BackendResult
 from modcore.bench.machine import machine_info
 from modcore.bench.matrix import Cell, load_cell_scene
-from modcore.config import SolveConfig
 from modcore.planner import Planner
 from modcore.result import Result
 from modcore.scene import Scene
@@ -72,11 +71,7 @@ def run_cell(cell_data: dict[str, Any], send: Callable[[dict[str, Any]], None]) 
     threading.Thread(target=beat, daemon=True).start()
     try:
         scene = load_cell_scene(cell)
-        config = SolveConfig(
-            backend=cell.backend, encoding=cell.encoding, slicing=cell.slicing, slices=cell.slices,
-            time_limit=cell.time_limit, mip_gap=cell.mip_gap, seed=cell.seed, threads=cell.threads,
-            backend_options=dict(cell.backend_options), slicing_options=dict(cell.slicing_options),
-        )
+        config = cell.solve_config()
         planner = Planner(config)
         reporter = _WindowReporter(config.slices, state, send)
         planner.add_window_listener(reporter.finished, before=reporter.started)
@@ -105,11 +100,24 @@ def run_cell(cell_data: dict[str, Any], send: Callable[[dict[str, Any]], None]) 
         "moved": len(result.moved_obstacles(threshold=0.01)) if result.has_solution else None,
         "displacement": _total_displacement(result) if result.has_solution else None,
         "nodes": result.extra.get("nodes"),
+        **anytime_fields(result),
+        "verified": result.verification.get("ok") if result.verification else None,
+        "build_seconds": result.model.get("build_seconds"),
         "message": result.message,
         "machine": machine_info(cell.backend),
         "scene_toml": scene_to_toml(scene),
         "result": zlib.compress(result.to_json(indent=None).encode()).hex(),
     }
+
+
+ANYTIME_FIELDS = ("root_bound", "first_incumbent_seconds", "first_incumbent_objective", "incumbents")
+"""The anytime fields of a record: :class:`~modcore.backend.BackendResult`'s, of the solve that gave the answer."""
+
+
+def anytime_fields(result: Result) -> dict[str, Any]:
+    """The answer's anytime fields (the planner's copy of the typed BackendResult fields; None when unknown)."""
+    anytime = result.extra.get("anytime") or {}
+    return {name: anytime.get(name) for name in ANYTIME_FIELDS}
 
 
 def _total_displacement(result: Any) -> float:

@@ -26,6 +26,22 @@ A matrix comes from a TOML file (paths relative to it) or from flags::
     u_max = 1.0
     v_max = 2.0
 
+    [encoding_options.lazy]   # options of one encoding plugin
+    base = "bigm-tight"
+
+    [[configs]]              # optional: named configurations instead of a full product
+    name = "warmstart+hull"  # a label, unique; every other key is a solve config key
+    encoding = "hull"        # (modcore/config.py) except time_limit, mip_gap, seed,
+    slicing = "warmstart"    # threads and verbose, which are the matrix's
+    slices = 2
+    slicing_options = { cap = false }
+
+With ``configs``, each configuration is one value of a "config" axis: the
+axes it sets (backend, encoding, slicing, slices) are its own, the others
+expand as usual, its option tables go over the matrix's, and any other key
+(``polish``, ``probe``, ...) is passed to the run's :class:`~modcore.config.SolveConfig`.
+Runs come in the order of the configurations.
+
 Each :class:`Cell` is one run; its :attr:`Cell.key` hashes everything that
 decides the run (the scene by its content), so a re-run of the same matrix
 finds the cells it has already finished.
@@ -42,6 +58,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from modcore.config import SolveConfig, config_from_dict
 from modcore.errors import ConfigError
 from modcore.scene import Scene
 
@@ -70,6 +87,9 @@ class Cell:
     robot_overrides: Mapping[str, Any] = field(default_factory=dict)
     kill_after: float | None = None
     slicing_options: Mapping[str, Any] = field(default_factory=dict)
+    config_name: str = ""
+    encoding_options: Mapping[str, Any] = field(default_factory=dict)
+    solve_options: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def key(self) -> str:
@@ -77,8 +97,9 @@ class Cell:
         data = self.to_dict()
         for name in ("scene_file", "kill_after"):
             data.pop(name)
-        if not data["slicing_options"]:
-            data.pop("slicing_options")  # keys stay those of stores written before the field existed
+        for name in _LATER_FIELDS:
+            if not data[name]:
+                data.pop(name)  # keys stay those of stores written before the field existed
         text = json.dumps(data, sort_keys=True, default=str)
         return hashlib.sha1(text.encode()).hexdigest()[:16]
 
@@ -97,15 +118,24 @@ class Cell:
         """Short human-readable name of the cell for progress lines."""
         model = self.robot_model or "scene model"
         rep = f" #{self.repeat + 1}" if self.repeat else ""
-        return f"{self.domain} {self.backend}/{self.encoding}/{self.slicing} m={self.slices} {model}{rep}"
+        name = f"{self.config_name} " if self.config_name else ""
+        return f"{self.domain} {name}{self.backend}/{self.encoding}/{self.slicing} m={self.slices} {model}{rep}"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON-able) of the cell."""
         data = dataclasses.asdict(self)
-        data["backend_options"] = dict(self.backend_options)
-        data["robot_overrides"] = dict(self.robot_overrides)
-        data["slicing_options"] = dict(self.slicing_options)
+        for name in ("backend_options", "robot_overrides", "slicing_options", "encoding_options", "solve_options"):
+            data[name] = dict(getattr(self, name))
         return data
+
+    def solve_config(self) -> SolveConfig:
+        """The run's :class:`~modcore.config.SolveConfig` (the cell's plugins, limits and options)."""
+        return SolveConfig(
+            backend=self.backend, encoding=self.encoding, slicing=self.slicing, slices=self.slices,
+            time_limit=self.time_limit, mip_gap=self.mip_gap, seed=self.seed, threads=self.threads,
+            backend_options=dict(self.backend_options), slicing_options=dict(self.slicing_options),
+            encoding_options=dict(self.encoding_options), **dict(self.solve_options),
+        )
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Cell":
@@ -142,6 +172,8 @@ class Matrix:
     slicing_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     robot_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     name: str = "bench"
+    encoding_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    configs: tuple[Mapping[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.scenes:
@@ -166,25 +198,78 @@ class Matrix:
             if unknown:
                 raise ConfigError(f"bench: robot_overrides.{model}: unknown key(s) {', '.join(sorted(unknown))}; "
                                   f"allowed: {', '.join(ROBOT_OVERRIDE_KEYS)}")
+        check_configs(self.configs)
 
     def cells(self) -> list[Cell]:
-        """Every run, m = 1 of each group first (its objective is the ``J*`` of the others)."""
+        """Every run; without ``configs`` m = 1 of each group first (its objective is the ``J*`` of the others)."""
         hashes = {path: scene_hash(path) for path in self.scenes}
         names = {path: scene_name(path) for path in self.scenes}
         cells = []
-        for path, backend, encoding, slicing, model, alpha_o, m, repeat in itertools.product(
-            self.scenes, self.backends, self.encodings, self.slicings, self.robot_models, self.alpha_o,
-            sorted(self.slices), range(self.repeats),
+        for path in self.scenes:
+            for config in self.configs or ({},):
+                cells += self._config_cells(str(path), names[path], hashes[path], config)
+        return cells
+
+    def _config_cells(self, path: str, name: str, digest: str, config: Mapping[str, Any]) -> list[Cell]:
+        """The cells of one scene under one named configuration (``{}``: the plain product of the axes)."""
+        def axis(key: str, values: tuple[Any, ...]) -> tuple[Any, ...]:
+            return (config[key],) if key in config else values
+
+        extra = {k: v for k, v in config.items() if k not in _CONFIG_OWN_KEYS}
+        cells = []
+        for backend, encoding, slicing, model, alpha_o, m, repeat in itertools.product(
+            axis("backend", self.backends), axis("encoding", self.encodings), axis("slicing", self.slicings),
+            self.robot_models, self.alpha_o, sorted(axis("slices", self.slices)), range(self.repeats),
         ):
             cells.append(Cell(
-                scene_file=str(path), scene_name=names[path], scene_hash=hashes[path], backend=backend,
+                scene_file=path, scene_name=name, scene_hash=digest, backend=backend,
                 encoding=encoding, slicing=slicing, slices=m, robot_model=model, alpha_o=alpha_o,
                 time_limit=self.time_limit, repeat=repeat, mip_gap=self.mip_gap, seed=self.seed,
-                threads=self.threads, backend_options=dict(self.backend_options.get(backend, {})),
-                robot_overrides=dict(self.robot_overrides.get(model, {})) if model else {},
-                kill_after=self.kill_after, slicing_options=dict(self.slicing_options.get(slicing, {})),
+                threads=self.threads, robot_overrides=dict(self.robot_overrides.get(model, {})) if model else {},
+                backend_options={**self.backend_options.get(backend, {}), **config.get("backend_options", {})},
+                kill_after=self.kill_after,
+                slicing_options={**self.slicing_options.get(slicing, {}), **config.get("slicing_options", {})},
+                encoding_options={**self.encoding_options.get(encoding, {}), **config.get("encoding_options", {})},
+                config_name=config.get("name", ""), solve_options=extra,
             ))
         return cells
+
+    def select_configs(self, names: Sequence[str]) -> "Matrix":
+        """A copy with only the named configurations, in the order given; ConfigError naming an unknown one."""
+        known = {c["name"]: c for c in self.configs}
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ConfigError(f"bench: unknown configuration(s) {', '.join(unknown)}; known: {', '.join(known)}")
+        return dataclasses.replace(self, configs=tuple(known[n] for n in names))
+
+
+_CELL_KEYS = frozenset({"time_limit", "mip_gap", "seed", "threads", "verbose"})
+"""Solve config keys a configuration may not set: the matrix sets them for every run."""
+_CONFIG_OWN_KEYS = frozenset({"name", "backend", "encoding", "slicing", "slices", "backend_options",
+                              "slicing_options", "encoding_options"})
+"""Keys of a configuration that become the cell's own fields; the rest go to ``Cell.solve_options``."""
+_LATER_FIELDS = ("slicing_options", "config_name", "encoding_options", "solve_options")
+"""Cell fields added after the first stores were written: left out of the key when empty."""
+
+
+def check_configs(configs: Sequence[Mapping[str, Any]]) -> None:
+    """Refuse a named configuration without a unique name, with a matrix-level key or a bad solve config key."""
+    seen: set[str] = set()
+    for i, config in enumerate(configs):
+        where = f"bench: configs[{i}]"
+        if not isinstance(config, Mapping):
+            raise ConfigError(f"{where}: must be a table (name = ..., encoding = ..., ...)")
+        name = config.get("name")
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"{where}: name: every configuration needs a name (a non-empty string)")
+        if name in seen:
+            raise ConfigError(f"{where}: name: {name!r} is used twice")
+        seen.add(name)
+        where = f"bench: configs.{name}"
+        fixed = sorted(_CELL_KEYS & set(config))
+        if fixed:
+            raise ConfigError(f"{where}: {fixed[0]}: set by the matrix for every run, not per configuration")
+        config_from_dict({k: v for k, v in config.items() if k != "name"}, where)
 
 
 def scene_hash(path: str | Path) -> str:
@@ -240,9 +325,9 @@ def load_cell_scene(cell: Cell) -> Scene:
     return apply_axes(scene, cell.robot_model, cell.alpha_o, cell.robot_overrides)
 
 
-_LIST_KEYS = {"scenes", "backends", "encodings", "slicings", "slices", "robot_models", "alpha_o"}
+_LIST_KEYS = {"scenes", "backends", "encodings", "slicings", "slices", "robot_models", "alpha_o", "configs"}
 _SCALAR_KEYS = {"time_limit", "repeats", "mip_gap", "seed", "threads", "workers", "kill_after", "name"}
-_TABLE_KEYS = {"backend_options", "slicing_options", "robot_overrides"}
+_TABLE_KEYS = {"backend_options", "slicing_options", "robot_overrides", "encoding_options"}
 
 
 def matrix_from_dict(data: Mapping[str, Any], base: Path | None = None, source: str = "matrix") -> Matrix:

@@ -104,12 +104,13 @@ def table_entries(rows: Sequence[dict[str, Any]], all_rows: Sequence[dict[str, A
                   ) -> tuple[list[tuple[str, int]], list[str], dict[tuple[str, int, str], Entry]]:
     """Row labels ``(domain label, m)``, robot models, and the entry of each (label, m, model)."""
     rows = with_epsilon(rows, all_rows)
-    variants = {(r["backend"], r["encoding"], r["slicing"]) for r in rows}
+    variants = {(r["backend"], r["encoding"], r["slicing"], r.get("config_name")) for r in rows}
 
     def label(r: dict[str, Any]) -> str:
         if len(variants) <= 1:
             return r["domain"]
-        return f"{r['domain']} ({r['backend']}/{r['encoding']}/{r['slicing']})"
+        variant = r.get("config_name") or f"{r['backend']}/{r['encoding']}/{r['slicing']}"
+        return f"{r['domain']} ({variant})"
 
     labels: list[tuple[str, int]] = []
     models: list[str] = []

@@ -269,6 +269,26 @@ def run_matrix(
     return outcome
 
 
+def run_cells(cells: Sequence[Cell], store_path: str | os.PathLike[str] | None = None, workers: int = 1,
+              progress: TextIO | None = sys.stderr, rerun: bool = False, sweep: str = "") -> list[dict[str, Any]]:
+    """Run the cells (those not finished in the store) and return each cell's latest stored row, in order.
+
+    The front-end of the scripts under ``benchmarks/``: one runner, one
+    child protocol, one store (``store_path``; a temporary one when None, so
+    nothing is kept but what the caller writes).
+    """
+    with tempfile.TemporaryDirectory() as folder:
+        with Store(store_path if store_path is not None else os.path.join(folder, "runs.sqlite")) as store:
+            run_matrix(cells, store, workers=workers, progress=progress, rerun=rerun, sweep=sweep)
+            return latest_rows(store.rows(), cells)
+
+
+def latest_rows(rows: Sequence[dict[str, Any]], cells: Sequence[Cell]) -> list[dict[str, Any]]:
+    """The last row of each cell (rows in insertion order), in the cells' order; cells without a row are left out."""
+    last = {row["cell_key"]: row for row in rows}
+    return [last[c.key] for c in cells if c.key in last]
+
+
 def _record(store: Store, cell: Cell, record: dict[str, Any], tracker: Progress, outcome: SweepOutcome,
             sweep: str, started_at: str) -> None:
     outcome.row_ids.append(store.add(cell, record, sweep=sweep, started_at=started_at))

@@ -6,7 +6,12 @@ with its configuration (the cell, as columns and as JSON), the outcome
 objective, ``J_r``, ``J_o``, gap, bound, ``epsilon`` against the group's
 ``J*`` at the time it was stored (:func:`reference_from_rows`), wall and CPU time, the
 model size, the machine, the scene as run (TOML) and the result (zlib'd
-JSON, for figures).  A re-run of a matrix skips cells that have a finished
+JSON, for figures).  The anytime fields of the solve that gave the answer
+(:class:`~modcore.backend.BackendResult`'s ``root_bound``, first incumbent,
+``incumbents`` as JSON, :func:`stored_incumbents`), ``verified``, the answer's
+``build_seconds``, the child's ``elapsed_seconds`` and the configuration's
+name are columns too; a store written before they existed gains them
+(empty) when opened.  A re-run of a matrix skips cells that have a finished
 row (:data:`FINISHED`); reports recompute ``epsilon`` from the whole store.
 """
 
@@ -40,6 +45,9 @@ _COLUMNS: tuple[tuple[str, str], ...] = (
     ("variables", "INTEGER"), ("binaries", "INTEGER"), ("rows", "INTEGER"), ("moved", "INTEGER"),
     ("displacement", "REAL"), ("nodes", "INTEGER"), ("message", "TEXT"), ("machine", "TEXT"),
     ("scene_toml", "TEXT"), ("result", "BLOB"),
+    ("config_name", "TEXT"), ("root_bound", "REAL"), ("first_incumbent_seconds", "REAL"),
+    ("first_incumbent_objective", "REAL"), ("incumbents", "TEXT"), ("verified", "INTEGER"),
+    ("build_seconds", "REAL"), ("elapsed_seconds", "REAL"),
 )
 COLUMNS = tuple(name for name, _ in _COLUMNS)
 CSV_COLUMNS = tuple(c for c in COLUMNS if c not in ("result", "scene_toml"))
@@ -91,8 +99,12 @@ class Store:
         }
         for key in ("status", "objective", "J_r", "J_o", "mip_gap", "best_bound", "solve_seconds", "wall_seconds",
                     "cpu_seconds", "variables", "binaries", "rows", "moved", "displacement", "nodes", "message",
-                    "scene_toml"):
+                    "scene_toml", "root_bound", "first_incumbent_seconds", "first_incumbent_objective",
+                    "build_seconds", "elapsed_seconds"):
             row[key] = record.get(key)
+        row["config_name"] = cell.config_name or None
+        row["incumbents"] = None if record.get("incumbents") is None else json.dumps(record["incumbents"])
+        row["verified"] = None if record.get("verified") is None else int(bool(record["verified"]))
         row["machine"] = json.dumps(record.get("machine") or {}, sort_keys=True)
         blob = record.get("result")
         row["result"] = bytes.fromhex(blob) if isinstance(blob, str) else blob
@@ -177,6 +189,12 @@ def reference_from_rows(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None
         return None
     best = min(with_objective, key=lambda r: r["objective"])
     return {"J_star": best["objective"], "status": "best known", "bound": max(bounds) if bounds else None}
+
+
+def stored_incumbents(row: dict[str, Any]) -> list[tuple[float, float]]:
+    """A run's incumbent trace ``(seconds since its answer's solve began, objective)``; [] when none was kept."""
+    text = row.get("incumbents")
+    return [(float(t), float(j)) for t, j in json.loads(text)] if text else []
 
 
 def decode_result(row: dict[str, Any]) -> dict[str, Any] | None:
