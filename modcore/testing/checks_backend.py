@@ -62,11 +62,14 @@ from modcore.testing.checks_common import known_features
 from modcore.testing.enumeration import enumerate_optimum
 from modcore.testing.harness import (
     REFERENCE_ENCODING,
+    SizeLimitSkipped,
     Solve,
     Subject,
     cached,
     reference_plugin,
     relative_error,
+    size_refusal,
+    skip_if_refused,
     solve_scene,
 )
 from modcore.testing.references import (
@@ -136,6 +139,7 @@ def backend_checks(subject: Subject) -> list[Check]:
         checks.append(make_check(check_refuses_outside_capabilities, "backend"))
     if caps.binary and caps.mip_gap:
         checks.append(make_check(check_honours_mip_gap, "backend"))
+    checks.append(make_check(check_size_limit_declared, "backend"))
     return checks
 
 
@@ -281,7 +285,16 @@ def check_reaches_optimum(subject: Subject, problem: str) -> str:
 
 
 def _feasible_solves(subject: Subject) -> list[tuple[ReferenceProblem, Solve]]:
-    return [reference_solve(subject, name) for name in feasible_reference_names()]
+    """The reference solves, leaving out those the backend's licence or size limit refuses (all refused: skip)."""
+    solves, refused = [], []
+    for name in feasible_reference_names():
+        try:
+            solves.append(reference_solve(subject, name))
+        except SizeLimitSkipped as exc:
+            refused.append(exc)
+    if refused and not solves:
+        raise refused[0]
+    return solves
 
 
 def check_solutions_pass_verify(subject: Subject) -> str:
@@ -489,6 +502,10 @@ class _Watched:
         self.name = backend.name
         self.capabilities = backend.capabilities
         self.use: CpuUse | None = None
+
+    def size_refusal(self, model: MIQPModel) -> str | None:
+        """The watched backend's licence or size refusal (so the time-limit checks skip as it does)."""
+        return size_refusal(self.backend, model)
 
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         with CpuWatch() as watch:
@@ -1011,9 +1028,13 @@ def _wrong_answer(outcome: Any, model: MIQPModel, ref: ReferenceProblem, tol: fl
 def check_refuses_outside_capabilities(subject: Subject) -> str:
     """Called directly on a model needing a feature it does not declare, it raises ModcoreError or answers correctly."""
     ref = reference_problem("fixed_obstacle")
-    tol, notes, problems = tolerance(subject), [], []
+    tol, notes, problems, refused = tolerance(subject), [], [], []
     for feature in _missing_features(subject):
         model, options = _direct_model(subject, feature, ref)
+        reason = size_refusal(subject.make(), model)
+        if reason is not None:
+            refused.append(f"{feature}: {reason}")
+            continue
         try:
             outcome = subject.make().solve(model, options)
         except ModcoreError as exc:
@@ -1029,7 +1050,9 @@ def check_refuses_outside_capabilities(subject: Subject) -> str:
         + "; ".join(problems) + " -- raise modcore.errors.CapabilityError for what the backend cannot take "
         "(indicator rows treated as plain rows are wrong), or handle it correctly (lazy rows up front, cuts ignored)"
     )
-    return "; ".join(notes)
+    if refused and not notes:
+        raise SizeLimitSkipped(f"licence or size limit of backend {subject.name!r}: " + "; ".join(refused))
+    return "; ".join(notes + [f"{r} (skipped)" for r in refused])
 
 
 # ---- a limit stop with nothing found -------------------------------------------------------------------------
@@ -1070,8 +1093,10 @@ def _no_solution_probe(rows: int, columns: int, seed: int) -> NoSolutionProbe:
 def check_reports_no_incumbent(subject: Subject, limit: float = NO_SOLUTION_LIMIT) -> str:
     """Only if ``binary``: stopped by its limit with no point found, reports ``no_solution`` (or a proof), no point."""
     probe = no_solution_probe()
+    backend = subject.make()
+    skip_if_refused(backend, probe.model)
     start = time.perf_counter()
-    outcome = subject.make().solve(probe.model, SolveOptions(time_limit=limit, threads=1))
+    outcome = backend.solve(probe.model, SolveOptions(time_limit=limit, threads=1))
     seconds = time.perf_counter() - start
     what = (f"with time_limit = {limit:g} s on a market split system with no solution "
             f"(modcore.testing.checks_backend.no_solution_probe: every 0/1 point misses it by {probe.distance:g} "
@@ -1195,8 +1220,10 @@ def check_honours_mip_gap(subject: Subject, gap: float = MIP_GAP) -> str:
     """Only if ``mip_gap`` (default): stops at the gap where it comes at once and the proof never, reports it honestly."""
     probe = gap_probe()
     model, optimum, limit = probe.model, probe.optimum, GAP_TIME_LIMIT
+    backend = subject.make()
+    skip_if_refused(backend, model)
     start = time.perf_counter()
-    outcome = subject.make().solve(model, SolveOptions(time_limit=limit, mip_gap=gap))
+    outcome = backend.solve(model, SolveOptions(time_limit=limit, mip_gap=gap))
     seconds = time.perf_counter() - start
     what = (f"with mip_gap = {gap} on a market split problem (modcore.testing.checks_backend.gap_probe: "
             f"LP bound {probe.constant:g}, J* = {optimum:g})")
@@ -1221,3 +1248,75 @@ def check_honours_mip_gap(subject: Subject, gap: float = MIP_GAP) -> str:
     assert not problems, f"{what}: " + "; ".join(problems)
     return (f"{outcome.status.value} after {seconds:.2f} s (limit {limit:g} s), J = {J:.8g}, bound "
             f"{outcome.best_bound}, gap {outcome.gap}; J* = {optimum:g}")
+
+
+# ---- a declared licence or size limit ----------------------------------------------------------------------
+SIZE_LIMIT_PROBE_LIMIT = 2.0
+"""The limit of the solve of a model the backend's ``size_refusal`` refuses (``solve()`` must refuse it too)."""
+
+
+def _reference_models(subject: Subject) -> list[tuple[ReferenceProblem | None, str, MIQPModel]]:
+    """The model of every reference problem and of the time-limit scene, as the backend's checks give it."""
+    from modcore.formulation import build_model
+
+    backend = subject.make()
+    problems = [reference_problem(name) for name in (*feasible_reference_names(), "infeasible_walled_goal")]
+    scenes = [(ref, ref.name, ref.scene) for ref in problems] + [(None, "time-limit scene", time_limit_scene())]
+    models = []
+    for ref, label, scene in scenes:
+        built = build_model(scene, reference_plugin("dynamics", scene.robot.model),
+                            reference_plugin("dynamics", "obstacle"), _bigm())
+        model = built.model if backend.capabilities.binary else _fixed_sides(scene)(built)
+        models.append((ref, label, model))
+    return models
+
+
+def check_size_limit_declared(subject: Subject) -> str:
+    """A declared licence or size limit (``size_refusal``) lets the smallest reference through, and ``solve()`` refuses what it refuses.
+
+    A backend without the hook passes.  One with it must return None or one
+    line for each model; it must let through the smallest feasible reference
+    problem with an obstacle (a limit that refuses everything would skip every
+    check); and ``solve()``, called on the smallest model it refuses, must
+    raise a :class:`~modcore.errors.ModcoreError` (the planner does not ask the
+    hook: a refusal the solve ignores would skip checks of models it answers).
+    """
+    backend = subject.make()
+    hook = getattr(backend, "size_refusal", None)
+    if hook is None:
+        return "no licence or size limit declared"
+    assert callable(hook), f"size_refusal is {hook!r}; declare it as a method size_refusal(model) -> str | None"
+    problems: list[str] = []
+    fits: list[tuple[ReferenceProblem | None, str, MIQPModel]] = []
+    refused: list[tuple[str, MIQPModel, str]] = []
+    for ref, label, model in _reference_models(subject):
+        reason = hook(model)
+        if reason is None:
+            fits.append((ref, label, model))
+        elif isinstance(reason, str) and reason.strip() and "\n" not in reason.strip():
+            refused.append((label, model, reason))
+        else:
+            problems.append(f"{label}: size_refusal returned {reason!r}; return None (the model fits) or one line "
+                            "saying why the licence refuses it (the model's size and the limit)")
+    candidates = [(ref, label, model) for ref, label, model in _reference_models(subject)
+                  if ref is not None and ref.scene.obstacles and ref.objective is not None]
+    smallest = min(candidates, key=lambda item: (item[2].n_variables, item[2].n_rows))
+    if all(label != smallest[1] for _, label, _ in fits):
+        problems.append(f"it refuses {smallest[1]} ({smallest[2].n_variables} variables, {smallest[2].n_rows} rows), "
+                        "the smallest reference problem with an obstacle: a limit that refuses it skips every check, "
+                        "so the suite cannot tell the backend works at all")
+    note = ""
+    if refused:
+        label, model, reason = min(refused, key=lambda item: (item[1].n_variables, item[1].n_rows))
+        try:
+            outcome = backend.solve(model, SolveOptions(time_limit=SIZE_LIMIT_PROBE_LIMIT, threads=1))
+        except ModcoreError as exc:
+            note = f"; solve() refuses {label} too ({type(exc).__name__})"
+        else:
+            status = getattr(outcome, "status", outcome)
+            problems.append(f"size_refusal refuses {label} ({reason}) but solve() answered it "
+                            f"({getattr(status, 'value', status)}) instead of raising a ModcoreError: the checks "
+                            "of models it answers would be skipped; raise the refusal from solve() (PluginError)")
+    assert not problems, "; ".join(problems)
+    return (f"{len(fits)} of {len(fits) + len(refused)} suite models fit; refused: "
+            + (", ".join(label for label, _, _ in refused) or "none") + note)

@@ -49,6 +49,40 @@ class CheckSkipped(Exception):
     """A check could not run here (a module or the reference backend is missing); the reason says why."""
 
 
+class SizeLimitSkipped(CheckSkipped):
+    """The backend's licence or size limit refuses the check's model (its ``size_refusal`` says why).
+
+    Unlike other skips it stays a skip in strict mode: the limit is the
+    backend's own, declared and held to account by ``check_size_limit_declared``
+    (the smallest reference must fit, and a model it refuses ``solve()`` must
+    refuse too), not something missing from this machine.
+    """
+
+
+def size_refusal(backend: Any, model: MIQPModel) -> str | None:
+    """Why ``backend``'s licence or size limit refuses ``model`` (its optional ``size_refusal(model)`` hook), or None.
+
+    A backend whose solver is limited by a licence (CPLEX's Community
+    Edition: 1000 variables and rows; Gurobi's restricted licence) defines
+    ``size_refusal(model) -> str | None`` and raises the same reason as a
+    :class:`~modcore.errors.PluginError` from ``solve()``.  A hook that
+    returns anything but None or a non-empty string is a fault of the backend
+    (``check_size_limit_declared`` reports it); here it is taken as no refusal.
+    """
+    hook = getattr(backend, "size_refusal", None)
+    if not callable(hook):
+        return None
+    reason = hook(model)
+    return reason if isinstance(reason, str) and reason.strip() else None
+
+
+def skip_if_refused(backend: Any, model: MIQPModel) -> None:
+    """Raise :class:`SizeLimitSkipped` with the backend's reason when its licence or size limit refuses ``model``."""
+    reason = size_refusal(backend, model)
+    if reason is not None:
+        raise SizeLimitSkipped(f"licence or size limit of backend {backend.name!r}: {reason}")
+
+
 @dataclass(frozen=True)
 class Subject:
     """The plugin under test: its kind, its class, and the options to make it with."""
@@ -179,7 +213,9 @@ def solve_scene(
     ``prepare`` turns the built model into the one the backend gets (same
     variables; e.g. binaries fixed for a continuous backend).  ``seconds`` is
     the wall time of ``backend.solve`` alone (the model is built before the
-    clock starts).  A CapabilityError is raised, not caught.
+    clock starts).  A CapabilityError is raised, not caught; a model the
+    backend's licence or size limit refuses (:func:`size_refusal`) raises
+    :class:`SizeLimitSkipped` before the solve.
     """
     from modcore.planner import warm_start_vector
 
@@ -192,6 +228,7 @@ def solve_scene(
     model = built.model if prepare is None else prepare(built)
     needs = encoding.requires if model.n_binaries else encoding.requires - {"binary"}
     check_capabilities(backend, model, options, needs)
+    skip_if_refused(backend, model)
     start = time.perf_counter()
     outcome = backend.solve(model, options)
     seconds = time.perf_counter() - start

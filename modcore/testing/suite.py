@@ -8,7 +8,10 @@ declared capabilities -- and :func:`run_checks` runs them and returns a
 passes by returning (optionally a one-line note), fails by raising
 AssertionError (or anything else), and skips by raising
 :class:`~modcore.testing.harness.CheckSkipped`; in strict mode a skip is a
-failure unless ``expected_failed_checks`` lists it with a reason.
+failure unless ``expected_failed_checks`` lists it with a reason, or it is a
+:class:`~modcore.testing.harness.SizeLimitSkipped` (the backend's declared
+licence limit refuses the check's model; ``check_size_limit_declared`` holds
+that declaration to account).
 
 The public entry points, modelled on scikit-learn's ``check_estimator`` /
 ``parametrize_with_checks``:
@@ -41,7 +44,7 @@ import traceback
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Iterable, Mapping
 
-from modcore.testing.harness import CheckSkipped, Subject, as_subject, require_available
+from modcore.testing.harness import CheckSkipped, SizeLimitSkipped, Subject, as_subject, require_available
 
 CheckFunction = Callable[..., "str | None"]
 STRICT_ENV = "MODCORE_STRICT"
@@ -92,7 +95,7 @@ class Check:
             import pytest
 
             strict = strict_mode() if self.strict is None else self.strict
-            if strict and not self.expected_reason:
+            if strict and not self.expected_reason and not isinstance(exc, SizeLimitSkipped):
                 pytest.fail(f"{self.name} was skipped ({exc}); in strict mode a skip fails unless "
                             f"expected_failed_checks lists it with a reason", pytrace=False)
             pytest.skip(str(exc))
@@ -233,7 +236,7 @@ def run_check(check: Check, subject: Subject, strict: bool = False) -> CheckOutc
                                        f"({check.expected_reason}); in strict mode remove the entry")
     except CheckSkipped as exc:
         result, message = "skip", str(exc)
-        if strict and not check.expected_reason:
+        if strict and not check.expected_reason and not isinstance(exc, SizeLimitSkipped):
             result, message = "fail", f"skipped in strict mode: {exc}"
     except AssertionError as exc:
         result, message = ("xfail" if check.expected_reason else "fail"), str(exc) or "assertion failed"

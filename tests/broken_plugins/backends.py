@@ -489,3 +489,21 @@ class DropsUndeclaredIndicatorRowsBackend(ScipBackend):
     def _add_indicator_row(scip: Any, terms: dict, lower: float, upper: float, binary: Any, active_one: bool,
                            name: str) -> None:
         return None
+
+
+class ClaimsSizeLimitBackend(ScipBackend):
+    """Declares a licence limit of 10 variables, so every check's model is "too large" and skipped, yet solves all.
+
+    Must fail ``check_size_limit_declared``: a limit that refuses even the
+    smallest reference problem dodges every check, and ``solve()`` answers a
+    model its own ``size_refusal`` refuses.
+    """
+
+    name = "broken_claims_size_limit"
+    description = "broken on purpose: a made-up licence limit that skips every check"
+    must_fail = "check_size_limit_declared"
+
+    def size_refusal(self, model: MIQPModel) -> str | None:
+        if model.n_variables <= 10:
+            return None
+        return f"this licence takes at most 10 variables; model {model.name!r} has {model.n_variables}"
