@@ -2,7 +2,8 @@
 
 Public names: :data:`EXIT_SOLVED`, :data:`EXIT_NO_SOLUTION`, :data:`EXIT_BAD_INPUT`,
 :class:`Parser`, :func:`positive_float`, :func:`nonnegative_float`, :func:`integer`,
-:func:`load_scene`, :func:`robot_models`, :func:`check_writable`.
+:func:`load_scene`, :func:`robot_models`, :func:`check_writable`, :func:`output_path`,
+:func:`save_output`.
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ __all__ = [
     "integer",
     "load_scene",
     "nonnegative_float",
+    "output_path",
     "positive_float",
     "robot_models",
+    "save_output",
 ]
 
 EXIT_SOLVED, EXIT_NO_SOLUTION, EXIT_BAD_INPUT = 0, 1, 2
@@ -122,13 +125,87 @@ def robot_models(registry) -> list[str]:  # type: ignore[no-untyped-def]
     return [n for n in registry.names("dynamics") if issubclass(registry.entries["dynamics"][n].cls, RobotDynamics)]
 
 
-def check_writable(target: str | None) -> None:
-    """Refuse, before any work, an output file whose folder does not exist.
+def check_writable(target: str | None, flag: str = "output", reading: tuple[str | None, ...] = ()) -> None:
+    """Refuse, before any work, an output file that cannot or must not be written (see :func:`output_path`).
 
     Parameters
     ----------
     target
         The file to be written, or None for none.
+    flag
+        The flag that named it, for the message.
+    reading
+        The files the command reads (never overwritten).
     """
-    if target and not Path(target).resolve().parent.is_dir():
-        raise ModcoreError(f"cannot write {target}: folder {Path(target).parent} does not exist")
+    output_path(target, flag, reading)
+
+
+def output_path(
+    target: str | None, flag: str, reading: tuple[str | None, ...] = (), figure: bool = False
+) -> Path | None:
+    """The path an output flag will write, checked before any work (:func:`modcore.atomic_write.check_output_path`).
+
+    Parameters
+    ----------
+    target
+        The flag's value, or None when the flag was not given.
+    flag
+        The flag (``--json``, ``--plot``, ``-o``), for the message.
+    reading
+        The files the command reads (scene, config, result): never overwritten.
+    figure
+        A figure: the suffix must be one matplotlib writes; none means ``.png``.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The path to write (a figure without a suffix gains ``.png``).
+
+    Raises
+    ------
+    modcore.atomic_write.OutputRefused
+        One line naming the flag and the fault (exit 2).
+    """
+    if target is None:
+        return None
+    from modcore.atomic_write import PLOT_SUFFIXES, check_output_path
+
+    return check_output_path(target, flag, reading, PLOT_SUFFIXES if figure else None)
+
+
+def save_output(target: Path, write: Callable[[Path], None], what: str) -> str:
+    """Write an output atomically, or to a named fallback file if that fails; the line that says where.
+
+    Parameters
+    ----------
+    target
+        The checked path (:func:`output_path`).
+    write
+        Writes the content to the path it is given.
+    what
+        ``result``, ``figure``, ``scene``, ... for the message and the fallback's name.
+
+    Returns
+    -------
+    str
+        ``WHAT written to PATH``, or where the fallback went and why; a
+        fallback is also told on stderr, so that ``--quiet`` does not hide it.
+
+    Raises
+    ------
+    ModcoreError
+        When no folder at all could take the file (the content is then lost; the message says so).
+    """
+    import sys
+
+    from modcore.atomic_write import write_with_fallback
+
+    try:
+        written = write_with_fallback(target, write, what)
+    except OSError as exc:
+        raise ModcoreError(f"{what} could not be written to {target} nor to a fallback file in the current or "
+                           f"temporary folder ({type(exc).__name__}: {exc.strerror or exc})") from None
+    line = written.describe(what, target)
+    if written.fallback:
+        print(f"modcore: warning: {line}", file=sys.stderr, flush=True)
+    return line
