@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
 from modcore.errors import CapabilityError
 from modcore.model import MIQPModel
-from modcore.options import Configurable
+from modcore.options import COMMON_SOLVE_OPTIONS, Configurable, Option
 from modcore.status import Status
 
 __all__ = [
@@ -157,6 +157,10 @@ class Backend(Configurable, abc.ABC):
     description: ClassVar[str] = ""
     capabilities: ClassVar[Capabilities]
     requires_modules: ClassVar[tuple[str, ...]] = ()
+    solve_option_spec: ClassVar[Mapping[str, Option]] = COMMON_SOLVE_OPTIONS
+    """Domains of the :class:`SolveOptions` this backend's solver accepts (``threads``, ``seed``, ``time_limit``,
+    ``mip_gap``); a backend narrows the common ones (e.g. SCIP's 64 threads). The Planner checks the config
+    against them before anything is built (:func:`modcore.options.check_solve_options`)."""
 
     @classmethod
     def kind(cls) -> str:

@@ -22,6 +22,7 @@ kind::
     probe = false           # with a cap: fix the binaries the capped relaxation rules out
     probe_share = 0.2       # share of the time limit probing may take
     obstacle_model = "obstacle"   # the ObstacleDynamics plugin that moves every obstacle
+    max_model_size = 300000 # refuse a scene whose model is estimated above this many variables; 0: no limit
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
     [polish_options]        # passed to the polish backend, e.g. solver = "highs"
@@ -40,6 +41,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from modcore.errors import ConfigError
+from modcore.input_limits import DEFAULT_MAX_MODEL_SIZE, check_data_nesting, check_toml_nesting, read_limited_text
+from modcore.options import COMMON_SOLVE_OPTIONS
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,8 @@ class SolveConfig:
     probe: bool = False
     probe_share: float = 0.2
     obstacle_model: str = "obstacle"  # modcore.dynamics.OBSTACLE_MODEL, the built-in eq. obs_dyn
+    max_model_size: int = DEFAULT_MAX_MODEL_SIZE
+    """Refuse a scene whose model is estimated above this many variables (:mod:`modcore.input_limits`); 0: no limit."""
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -86,6 +91,7 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
         if not isinstance(value, str) or not value:
             raise ConfigError(f"{source}: {key}: must be a plugin name, got {value!r}")
     _integer(source, "slices", config.slices, 1)
+    _integer(source, "max_model_size", config.max_model_size, 0)
     if config.threads is not None:
         _integer(source, "threads", config.threads, 1)
     if config.seed is not None:
@@ -98,6 +104,13 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
         _number(source, "mip_gap", config.mip_gap)
         if config.mip_gap < 0:
             raise ConfigError(f"{source}: mip_gap: must be >= 0, got {config.mip_gap!r}")
+    for key in ("threads", "seed", "time_limit", "mip_gap"):  # the upper ends of the common domains
+        value, option = getattr(config, key), COMMON_SOLVE_OPTIONS[key]
+        if value is not None:
+            try:
+                option.check(value)
+            except ValueError as exc:
+                raise ConfigError(f"{source}: {key}: must be {str(exc).removesuffix(' or None')}, got {value!r}") from None
     if config.reference_objective is not None:
         _number(source, "reference_objective", config.reference_objective)
         if config.reference_objective <= 0:
@@ -115,6 +128,8 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
     for key in _OPTION_TABLES:
         if not isinstance(getattr(config, key), Mapping):
             raise ConfigError(f"{source}: {key}: must be a table")
+        check_data_nesting(getattr(config, key), lambda where, reason: ConfigError(f"{source}: {where}: {reason}"),
+                           prefix=key)
 
 
 def _integer(source: str, key: str, value: Any, minimum: int) -> None:
@@ -147,12 +162,16 @@ def config_from_dict(data: Mapping[str, Any], source: str = "config") -> SolveCo
 def load_config(path: str | Path) -> SolveConfig:
     """Read a config TOML file."""
     source = str(path)
+
+    def refuse(reason: str) -> ConfigError:
+        return ConfigError(f"{source}: {reason}")
+
+    text = read_limited_text(path, refuse)  # a directory, device, FIFO or huge file is refused unread
+    check_toml_nesting(text, refuse)
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{source}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{source}: cannot read: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: not valid TOML: nested too deep") from None
     return config_from_dict(data, source)

@@ -32,7 +32,8 @@ from typing import Any, ClassVar, Mapping
 
 from modcore.errors import ConfigError
 
-__all__ = ["Configurable", "Option", "declaration_problems", "declared_options"]
+__all__ = ["COMMON_SOLVE_OPTIONS", "Configurable", "Option", "check_solve_options", "declaration_problems",
+           "declared_options", "solve_option_spec"]
 
 _NONE = type(None)
 _NUMBERS = (int, float)
@@ -98,11 +99,11 @@ class Option:
         low = (self.low, "[") if self.low is not None else (self.above, "(") if self.above is not None else None
         high = (self.high, "]") if self.high is not None else (self.below, ")") if self.below is not None else None
         if low is not None and high is not None:
-            return f"in {low[1]}{low[0]:g}, {high[0]:g}{high[1]}"
+            return f"in {low[1]}{_bound_text(low[0])}, {_bound_text(high[0])}{high[1]}"
         if low is not None:
-            return f"{'>=' if low[1] == '[' else '>'} {low[0]:g}"
+            return f"{'>=' if low[1] == '[' else '>'} {_bound_text(low[0])}"
         if high is not None:
-            return f"{'<=' if high[1] == ']' else '<'} {high[0]:g}"
+            return f"{'<=' if high[1] == ']' else '<'} {_bound_text(high[0])}"
         return ""
 
     def expected(self) -> str:
@@ -161,6 +162,11 @@ class Option:
 
 
 _REFUSED = object()
+
+
+def _bound_text(bound: float) -> str:
+    """A bound as written: an int whole (2147483647), a float short (1e+09, 0.5)."""
+    return str(bound) if isinstance(bound, int) and not isinstance(bound, bool) else f"{bound:g}"
 
 
 def _as_type(value: Any, accepted: type, finite: bool) -> Any:
@@ -376,6 +382,68 @@ class Configurable:
     def kind(cls) -> str:
         """What sort of plugin this is, for messages ("backend", "encoding", ...)."""
         return "plugin"
+
+
+SEED_MAX = 2**31 - 1
+"""The largest solver seed: SCIP's ``randomization/randomseedshift`` and CP-SAT's ``random_seed`` are 32-bit ints."""
+
+COMMON_SOLVE_OPTIONS: Mapping[str, Option] = {
+    "time_limit": Option(float | None, None, above=0, high=1e9,
+                         help="seconds for the whole command (build, presolve, warm starts, every window); "
+                              "at most 1e9 (31 years)"),
+    "mip_gap": Option(float | None, None, low=0, high=1e20, help="relative gap at which to stop"),
+    "threads": Option(int | None, None, low=1, high=1024, help="solver threads"),
+    "seed": Option(int | None, None, low=0, high=SEED_MAX, help="solver random seed (a 32-bit int)"),
+}
+"""The domains of the options every backend takes (``SolveOptions``); a backend narrows them with
+``solve_option_spec`` to what its solver accepts (SCIP: at most 64 threads)."""
+
+
+def solve_option_spec(cls: type) -> dict[str, Option]:
+    """The solve options' domains of a backend class: the common ones, narrowed by its ``solve_option_spec``.
+
+    Parameters
+    ----------
+    cls
+        A backend class.
+
+    Returns
+    -------
+    dict[str, Option]
+        ``time_limit``, ``mip_gap``, ``threads``, ``seed`` (and any more the backend declares).
+    """
+    own = getattr(cls, "solve_option_spec", None)
+    return {**COMMON_SOLVE_OPTIONS, **(dict(own) if isinstance(own, Mapping) else {})}
+
+
+def check_solve_options(values: Mapping[str, Any], spec: Mapping[str, Option], who: str = "") -> None:
+    """Refuse a solve option outside its domain, in one ConfigError naming the option, the domain and the value.
+
+    Parameters
+    ----------
+    values
+        The options given, by name (``threads``, ``seed``, ...); None is "the solver's default".
+    spec
+        The domains, :data:`COMMON_SOLVE_OPTIONS` or :func:`solve_option_spec` of a backend.
+    who
+        Whose domain it is, for the message (``"backend 'scip'"``); empty for the common one.
+    """
+    for key, value in values.items():
+        option = spec.get(key)
+        if option is None or value is None:
+            continue
+        try:
+            option.check(value)
+        except ValueError as exc:
+            flag = "--" + key.replace("_", "-")
+            whose = f" for {who}" if who else ""
+            domain = str(exc).removesuffix(" or None")
+            raise ConfigError(f"{key} ({flag}) must be {domain}{whose}, got {_short(value)}") from None
+
+
+def _short(value: Any) -> str:
+    text = repr(value) if not isinstance(value, (dict, list)) else f"a {type(value).__name__}"
+    return text if len(text) <= 40 else text[:30] + "..."
 
 
 def _fresh(default: Any) -> Any:

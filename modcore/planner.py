@@ -42,6 +42,8 @@ from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
 from modcore.encoding import CollisionEncoding
 from modcore.errors import CapabilityError, ModcoreError, PluginError, SceneError
 from modcore.formulation import BuiltModel, build_model
+from modcore.input_limits import check_model_size, estimated_build_seconds
+from modcore.options import check_solve_options, solve_option_spec
 from modcore.plugin import PluginRegistry, default_registry
 from modcore.polish import keep_better, polish
 from modcore.probing import probe_binaries
@@ -93,6 +95,10 @@ class Planner:
             self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
         )
         self._check_features()
+        check_solve_options({key: getattr(self.config, key) for key in ("time_limit", "mip_gap", "threads", "seed")},
+                            solve_option_spec(type(self.backend)), f"backend {self.backend.name!r}")
+        self._deadline: float | None = None
+        """perf_counter() time at which the whole solve's time limit runs out (set by :meth:`solve`)."""
 
     @property
     def time_limit(self) -> float | None:
@@ -167,8 +173,24 @@ class Planner:
         return dynamics
 
     def build(self, scene: Scene) -> BuiltModel:
-        """The neutral model of ``scene`` with the configured encoding."""
+        """The neutral model of ``scene`` with the configured encoding (refused first if its estimate is too large)."""
+        check_model_size(scene, self.config.max_model_size)
         return build_model(scene, self.robot_dynamics(scene), self.obstacle_dynamics, self.encoding)
+
+    def remaining_seconds(self) -> float | None:
+        """Seconds left of the whole solve's time limit (None: no limit, or not inside :meth:`solve`)."""
+        return None if self._deadline is None else self._deadline - time.perf_counter()
+
+    def _check_buildable(self, scene: Scene) -> None:
+        """Refuse, before anything is allocated, a model too large (size estimate) or too slow to build in the limit."""
+        check_model_size(scene, self.config.max_model_size)
+        limit = self.config.time_limit
+        if limit is not None and estimated_build_seconds(scene) > limit:
+            raise SceneError(
+                f"model too large to build in the time limit: building it takes at least "
+                f"{estimated_build_seconds(scene):.3g} s (horizon {scene.horizon:,} x {len(scene.obstacles):,} "
+                f"obstacles), the limit is {limit:g} s",
+                source=scene.source, key="horizon")
 
     # ---- solving ------------------------------------------------------------------
     def solve(self, scene: Scene) -> Result:
@@ -180,14 +202,21 @@ class Planner:
                 source=scene.source,
                 key="horizon",
             )
+        self._check_buildable(scene)
         start = time.perf_counter()
-        result = self.strategy.run(scene, self.config.slices, self)
-        result.slicing = {"strategy": self.strategy.name, "m": self.config.slices, **result.slicing}
-        result.solve_seconds = result.solve_seconds or time.perf_counter() - start
-        result.recompute_costs(scene, dynamics)
-        self._verify_into(scene, result, dynamics)
-        if result.has_solution and (self.config.compare_exact or self.config.reference_objective is not None):
-            self._attach_epsilon(scene, result, dynamics)
+        outer = self._deadline  # a solve inside a solve keeps the outer limit
+        if self.config.time_limit is not None:
+            self._deadline = min(start + self.config.time_limit, outer if outer is not None else float("inf"))
+        try:
+            result = self.strategy.run(scene, self.config.slices, self)
+            result.slicing = {"strategy": self.strategy.name, "m": self.config.slices, **result.slicing}
+            result.solve_seconds = result.solve_seconds or time.perf_counter() - start
+            result.recompute_costs(scene, dynamics)
+            self._verify_into(scene, result, dynamics)
+            if result.has_solution and (self.config.compare_exact or self.config.reference_objective is not None):
+                self._attach_epsilon(scene, result, dynamics)
+        finally:
+            self._deadline = outer
         return result
 
     def _attach_epsilon(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
@@ -233,9 +262,13 @@ class Planner:
         caps = [c for c in (objective_cap, self.config.objective_cap) if c is not None]
         cap = min(caps) if caps else None
         build_start = time.perf_counter()
+        limit = self._window_limit(time_limit)
+        window_deadline = None if limit is None else build_start + limit
+        check_model_size(scene, self.config.max_model_size)
         built = build_model(scene, dynamics, self.obstacle_dynamics, solver_encoding, cap)
         build_seconds = time.perf_counter() - build_start
-        limit = time_limit if time_limit is not None else self.config.time_limit
+        if window_deadline is not None:  # the build counts against the limit (issue 18.5)
+            limit = max(0.01, window_deadline - time.perf_counter())
         probe_record = None
         if cap is not None and (self.config.probe if probe is None else probe) and built.model.n_binaries:
             built, probe_record = self._probe(built, cap, limit)
@@ -255,9 +288,16 @@ class Planner:
             left = None if limit is None else max(0.1, limit - start_record["seconds"])
             options = dataclasses.replace(options, warm_start=x0, time_limit=left)
         check_capabilities(solver_backend, built.model, options, solver_encoding.requires)
-        backend_result = self._call_backend(built, options, solver_backend)
+        if window_deadline is not None and window_deadline - time.perf_counter() <= 0:
+            backend_result = BackendResult(
+                Status.NO_SOLUTION, wall_seconds=0.0,
+                message=f"time limit reached before the solver started (model built in {build_seconds:.2f} s)")
+        else:
+            backend_result = self._call_backend(built, options, solver_backend)
         polish_record = None
         if self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None:
+            if window_deadline is not None:
+                options = dataclasses.replace(options, time_limit=max(0.1, window_deadline - time.perf_counter()))
             backend_result, polish_record = self._polish(built, backend_result, options)
         result = Result(
             scene=scene.name,
@@ -307,6 +347,14 @@ class Planner:
             if listener is not None:
                 listener(scene, result, backend_result)
         return result
+
+    def _window_limit(self, requested: float | None) -> float | None:
+        """A window's seconds: those asked for (else the config's), never beyond what is left of the whole solve."""
+        limit = requested if requested is not None else self.config.time_limit
+        left = self.remaining_seconds()
+        if left is not None:
+            limit = left if limit is None else min(limit, left)
+        return limit
 
     def add_window_listener(self, listener: WindowListener | None = None, *,
                             before: WindowStartListener | None = None) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Iterable, Mapping
 
 from modcore.errors import SceneError
+from modcore.input_limits import check_scene_limits
 from modcore.shapes import AREA_TOLERANCE, bounding_half_size, inside_depth, is_strictly_convex, rectangle_outline
 from modcore.shapes import separation_sides, signed_area
 
@@ -295,6 +296,7 @@ def _inside(box: Mapping[str, Interval], point: Mapping[str, float]) -> str | No
 
 def validate_scene(scene: Scene) -> None:
     """Refuse a scene that breaks any rule of the spec, naming the key at fault."""
+    check_scene_limits(scene)  # sizes and magnitudes first (modcore.input_limits): nothing below can overflow
     if not isinstance(scene.name, str):
         _fail(scene, "name", f"must be a string, got {scene.name!r}")
     if isinstance(scene.horizon, bool) or not isinstance(scene.horizon, int):

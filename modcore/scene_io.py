@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Collection, Mapping
 
 from modcore.errors import SceneError
+from modcore.input_limits import check_data_nesting, check_toml_nesting, clip, read_limited_text
 from modcore.scene import AXES, ObstacleSpec, RobotSpec, Scene, Weights, is_finite_number
 
 _TOP_KEYS = {"name", "horizon", "tau", "weights", "robot", "obstacles", "description", "obstacle_contacts",
@@ -55,21 +56,21 @@ class _Reader:
         if value is None:
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"must be a number, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be a number, got {type(value).__name__} {clip(value)}")
         if not is_finite_number(value):
-            raise self.fail(key, f"must be finite, got {value!r}")
+            raise self.fail(key, f"must be finite, got {clip(value)}")
         return float(value)
 
     def integer(self, key: str) -> int:
         value = self.get(key)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be an integer, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be an integer, got {type(value).__name__} {clip(value)}")
         return value
 
     def string(self, key: str, default: Any = _MISSING) -> str:
         value = self.get(key, default)
         if not isinstance(value, str):
-            raise self.fail(key, f"must be a string, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be a string, got {type(value).__name__} {clip(value)}")
         return value
 
     def vector(self, key: str, length: int | None = 2, default: Any = _MISSING) -> tuple[float, ...] | None:
@@ -77,20 +78,20 @@ class _Reader:
         if value is None:
             return None
         if not isinstance(value, list):
-            raise self.fail(key, f"must be an array of numbers, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be an array of numbers, got {type(value).__name__} {clip(value)}")
         if length is not None and len(value) != length:
             raise self.fail(key, f"must have {length} numbers, got {len(value)}")
         for item in value:
             if isinstance(item, bool) or not isinstance(item, (int, float)):
-                raise self.fail(key, f"must hold numbers only, got {item!r}")
+                raise self.fail(key, f"must hold numbers only, got {clip(item)}")
             if not is_finite_number(item):
-                raise self.fail(key, f"must be finite, got {item!r}")
+                raise self.fail(key, f"must be finite, got {clip(item)}")
         return tuple(float(v) for v in value)
 
     def boolean(self, key: str, default: Any = _MISSING) -> bool:
         value = self.get(key, default)
         if not isinstance(value, bool):
-            raise self.fail(key, f"must be true or false, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be true or false, got {type(value).__name__} {clip(value)}")
         return value
 
     def points(self, key: str) -> tuple[tuple[float, ...], ...] | None:
@@ -99,7 +100,7 @@ class _Reader:
         if value is None:
             return None
         if not isinstance(value, list):
-            raise self.fail(key, f"must be an array of [x, y] points, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be an array of [x, y] points, got {type(value).__name__} {clip(value)}")
         points = []
         for index, item in enumerate(value):
             label = f"{key}[{index}]"
@@ -118,7 +119,7 @@ class _Reader:
     def table_of(self, key: str, allowed: set[str]) -> "_Reader":
         value = self.get(key, {})
         if not isinstance(value, dict):
-            raise self.fail(key, f"must be a table, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be a table, got {type(value).__name__} {clip(value)}")
         return _Reader(self.source, value, self._key(key), allowed)
 
     def box(self, key: str, axes: Collection[str]) -> dict[str, tuple[float, float]]:
@@ -128,7 +129,12 @@ class _Reader:
 
 def scene_from_dict(data: Mapping[str, Any], source: str = "<scene>", known_models: Collection[str] | None = None) -> Scene:
     """Build a Scene from parsed TOML data; ``source`` names it in messages."""
+    if not isinstance(data, Mapping):
+        raise SceneError(f"must be a table of scene keys, got {type(data).__name__}", source=source)
+    check_data_nesting(data, lambda key, reason: SceneError(reason, source=source, key=key or None))
     top = _Reader(source, data, "", _TOP_KEYS)
+    if "description" in data:
+        top.string("description")  # free text: a table or array there is refused, not ignored
     weights_reader = top.table_of("weights", _WEIGHT_KEYS)
     defaults = Weights()
     weights = Weights(**{k: weights_reader.number(k, getattr(defaults, k)) for k in sorted(_WEIGHT_KEYS)})
@@ -139,7 +145,7 @@ def scene_from_dict(data: Mapping[str, Any], source: str = "<scene>", known_mode
     model = robot_reader.string("model")
     if known_models is not None and model not in known_models:
         raise robot_reader.fail(
-            "model", f"unknown model {model!r}; installed: {', '.join(sorted(known_models)) or 'none'}"
+            "model", f"unknown model {clip(model)}; installed: {', '.join(sorted(known_models)) or 'none'}"
         )
     robot = RobotSpec(
         model=model,
@@ -198,14 +204,16 @@ def load_scene(path: str | Path, known_models: Collection[str] | None = None) ->
     dynamics plugins); ``None`` skips that check.
     """
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError("no such file", source=source) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"cannot read: {exc}", source=source) from None
+
+    def refuse(reason: str) -> SceneError:
+        return SceneError(reason, source=source)
+
+    text = read_limited_text(path, refuse)  # a directory, device, FIFO or huge file is refused unread
+    check_toml_nesting(text, refuse)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"not valid TOML: {exc}", source=source) from None
+    except RecursionError:
+        raise SceneError("not valid TOML: nested too deep", source=source) from None
     return scene_from_dict(data, source=source, known_models=known_models)

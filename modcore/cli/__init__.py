@@ -44,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for module in COMMANDS.values():
         module.add_parser(sub)
+    parser.set_defaults(_subparsers=sub.choices)
     return parser
 
 
@@ -60,13 +61,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit code (0, 1, 2, or 130 when interrupted).
     """
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # reported by the command's parser: "see 'modcore solve --help'", not 'modcore modcore'
+        getattr(args, "_subparsers", {}).get(args.command, parser).error(
+            f"unrecognized arguments: {' '.join(unknown)}")
     try:
         code = COMMANDS[args.command].run(args)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at the interpreter's exit
         return code
     except ModcoreError as exc:
-        print(f"modcore: error: {exc}", file=sys.stderr)
+        print(f"modcore: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("modcore: interrupted", file=sys.stderr)
@@ -75,6 +80,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader went away (``modcore plugins | head``): not an error of ours, and no traceback.
         _silence_stdout()
         return 0
+
+
+def _one_line(message: str, limit: int = 2000) -> str:
+    """A message on one line and at most ``limit`` characters: a refusal never echoes a huge value."""
+    message = " ".join(message.splitlines())
+    return message if len(message) <= limit else f"{message[:limit - 40]} ... ({len(message):,} characters)"
 
 
 def _silence_stdout() -> None:

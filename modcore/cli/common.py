@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from modcore.errors import ModcoreError
 
@@ -23,6 +23,7 @@ __all__ = [
     "integer",
     "load_scene",
     "nonnegative_float",
+    "option_flag",
     "output_path",
     "positive_float",
     "robot_models",
@@ -38,7 +39,11 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         """Print ``modcore: error: MESSAGE (see 'modcore CMD --help')`` and exit with :data:`EXIT_BAD_INPUT`."""
-        self.exit(EXIT_BAD_INPUT, f"modcore: error: {message} (see 'modcore {self.prog.split()[-1]} --help')\n")
+        command = " ".join(["modcore", *self.prog.split()[1:]])  # "modcore" itself, or "modcore solve"
+        message = message.replace("\n", " ")
+        if len(message) > 300:
+            message = message[:260] + f" ... ({len(message):,} characters)"
+        self.exit(EXIT_BAD_INPUT, f"modcore: error: {message} (see '{command} --help')\n")
 
 
 def _finite_number(text: str, positive: bool) -> float:
@@ -86,6 +91,47 @@ def integer(minimum: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+def option_flag(option: Any, parse: Callable[[str], Any] = float) -> Callable[[str], Any]:
+    """A flag type that parses the text with ``parse`` and checks it against a declared Option's domain.
+
+    Parameters
+    ----------
+    option
+        A :class:`modcore.options.Option` (e.g. ``COMMON_SOLVE_OPTIONS["threads"]``).
+    parse
+        ``int`` or ``float``: how the flag's text becomes a value.
+
+    Returns
+    -------
+    Callable[[str], Any]
+        The parser argparse calls; a value outside the domain is one line naming the range.
+    """
+
+    def check(text: str) -> Any:
+        shown = text if len(text) <= 40 else text[:30] + "..."
+        try:
+            value = parse(text)
+        except ValueError:
+            kind = "an integer" if parse is int else "a number"
+            raise argparse.ArgumentTypeError(f"must be {kind}, got {shown!r}") from None
+        try:
+            return option.check(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {_flag_domain(option, parse)}, got {shown}") from None
+
+    return check
+
+
+def _flag_domain(option: Any, parse: Callable[[str], Any]) -> str:
+    """``a finite number > 0 and <= 1e+09``, ``an integer >= 1 and <= 1024``: an Option's range in a flag's words."""
+    parts = []
+    for bound, sign in ((option.low, ">="), (option.above, ">"), (option.high, "<="), (option.below, "<")):
+        if bound is not None:
+            parts.append(f"{sign} {bound if isinstance(bound, int) else format(bound, 'g')}")
+    kind = "an integer" if parse is int else "a finite number"
+    return " and ".join([f"{kind} {parts[0]}", *parts[1:]]) if parts else kind
 
 
 def load_scene(path: str):  # type: ignore[no-untyped-def]

@@ -86,7 +86,7 @@ from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, 
 from modcore.discretise import GridError, GridMap, build_grid_map, integer_objective, integer_rows, row_indicator
 from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
-from modcore.options import Option
+from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
 
 from .pool_polish import polish_pool, until
@@ -136,6 +136,10 @@ class CpsatBackend(Backend):
     """``mip_gap`` is passed to CP-SAT as its relative gap on the grid, but the model's gap is taken against the
     continuous relaxation (CP-SAT's bound bounds the grid problem only), so it cannot promise to stop at it."""
     requires_modules = ("ortools", "qpsolvers")
+    solve_option_spec = {
+        **COMMON_SOLVE_OPTIONS,
+        "threads": Option(int | None, None, low=1, high=256, help="CP-SAT search workers (num_workers), at most 256"),
+    }
     option_spec = {
         "grid": Option(float, DEFAULT_GRID, above=0, help="grid of the position variables (model units: metres); "
                                                            "the dynamics give the others theirs"),
@@ -145,7 +149,7 @@ class CpsatBackend(Backend):
         "block_grids": Option(dict, {"obstacle_velocity": DEFAULT_OBSTACLE_VELOCITY_GRID},
                               help="grids by block or class, seeded first, e.g. {obstacle_velocity = 0.02, "
                                    "'robot_state[2]' = 0.1}"),
-        "num_workers": Option(int | None, None, low=1,
+        "num_workers": Option(int | None, None, low=1, high=256,
                               help="CP-SAT search workers (default: the solve's threads, else 2)"),
         "squares": Option(str, "secants", choices=SQUARES, help="how z^2 is written: multiplication, table or "
                                                                  "secants"),
@@ -155,9 +159,9 @@ class CpsatBackend(Backend):
         "polish": Option(bool, True, help="polish CP-SAT's side choices with the qpsolvers backend (false: "
                                            "return the grid solution)"),
         "polish_options": Option(dict, {}, help="options of the qpsolvers backend, e.g. {solver = 'highs'}"),
-        "solution_pool": Option(int, 10, low=1, help="polish up to this many of CP-SAT's best grid solutions "
+        "solution_pool": Option(int, 10, low=1, high=10_000, help="polish up to this many of CP-SAT's best grid solutions "
                                                       "(distinct side choices), keep the best"),
-        "refine_rounds": Option(int, 1, low=0, help="grid searches around the polished solution (on a grid "
+        "refine_rounds": Option(int, 1, low=0, high=1_000, help="grid searches around the polished solution (on a grid "
                                                      "shifted to hold it) while they improve"),
         "parameters": Option(dict, {}, help="raw CP-SAT parameters, e.g. {linearization_level = 2}"),
     }
