@@ -115,16 +115,22 @@ class Result:
         for key in ("model", "verification", "extra"):
             value = getattr(self, key)
             if value:
-                out[key] = value
+                out[key] = _finite_only(value)
         return out
 
     def to_json(self, indent: int | None = 1) -> str:
-        """The result as JSON text."""
+        """The result as JSON text (strict JSON: a non-finite number in the extras is written as null)."""
         return json.dumps(self.to_dict(), indent=indent, default=_json_default)
 
     def write_json(self, path: str | Path) -> None:
-        """Write :meth:`to_json` to ``path``."""
-        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+        """Write :meth:`to_json` to ``path`` atomically: a temporary file in its folder, then renamed.
+
+        A crash mid-write leaves the old file or the new one, never half of
+        one (:func:`modcore.atomic_write.atomic_write_text`).
+        """
+        from modcore.atomic_write import atomic_write_text
+
+        atomic_write_text(path, self.to_json() + "\n")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<result>") -> "Result":
@@ -180,15 +186,10 @@ class Result:
 
     @classmethod
     def read_json(cls, path: str | Path) -> "Result":
-        """Read a result file."""
-        source = str(path)
-        try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ResultError(f"{source}: no such file") from None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ResultError(f"{source}: not a readable JSON file: {exc}") from None
-        return cls.from_dict(data, source)
+        """Read a result file within the size and depth limits (:func:`modcore.json_limits.read_json_file`)."""
+        from modcore.json_limits import read_json_file
+
+        return cls.from_dict(read_json_file(path), str(path))
 
 
 def _array(data: dict[str, Any], key: str, source: str, ndim: int) -> np.ndarray:
@@ -202,6 +203,19 @@ def _array(data: dict[str, Any], key: str, source: str, ndim: int) -> np.ndarray
         raise ResultError(f"{source}: {key}: must be a {ndim}-d array, got shape {value.shape}")
     if not np.all(np.isfinite(value)):
         raise ResultError(f"{source}: {key}: holds a non-finite number")
+    return value
+
+
+def _finite_only(value: Any) -> Any:
+    """``value`` with every non-finite float (and numpy float) replaced by None, so the file is strict JSON."""
+    if isinstance(value, dict):
+        return {key: _finite_only(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_only(item) for item in value]
+    if isinstance(value, np.ndarray):
+        return _finite_only(value.tolist())
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
     return value
 
 

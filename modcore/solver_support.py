@@ -4,7 +4,10 @@ SCIP is driven directly (the ``scip`` backend, through pyscipopt) and
 through cvxpy (the ``cvxpy`` backend with ``solver = "SCIP"``).  Both read
 SCIP's status names the same way and pass Ipopt (SCIP's NLP heuristic) the
 same option file, so that knowledge has one definition, here.  This module
-imports no solver: it holds names and writes a text file.
+imports no solver: it holds names and writes a text file, in a private
+folder made for each solve and removed after it (never a fixed name in the
+shared temporary folder, which two solves at once would share and anyone
+could occupy or point elsewhere).
 
 Public API
 ----------
@@ -14,9 +17,11 @@ Public API
 
 from __future__ import annotations
 
+import contextlib
+import shutil
 import tempfile
 from pathlib import Path
-from typing import Literal
+from typing import Iterator, Literal
 
 __all__ = ["IPOPT_OPTIONS", "SCIP_LIMIT_STATUSES", "ScipVerdict", "ipopt_option_file", "scip_verdict"]
 
@@ -53,15 +58,30 @@ def scip_verdict(status: str) -> ScipVerdict | None:
     return "limit" if status in SCIP_LIMIT_STATUSES else None
 
 
-def ipopt_option_file() -> str:
-    """Path of an Ipopt option file holding :data:`IPOPT_OPTIONS`, written once in the temporary directory.
+@contextlib.contextmanager
+def ipopt_option_file() -> Iterator[str]:
+    """An Ipopt option file holding :data:`IPOPT_OPTIONS`, in a private folder that lives as long as the block.
 
-    Returns
-    -------
+    Use it around the whole solve (SCIP reads the file when its NLP
+    heuristic first runs)::
+
+        with ipopt_option_file() as optfile:
+            scip.setParam("nlpi/ipopt/optfile", optfile)
+            scip.optimize()
+
+    The folder is made by :func:`tempfile.mkdtemp` (a new name, mode 0700,
+    so no other user's file or link can stand in for it) and removed with
+    the file when the block ends, however it ends.
+
+    Yields
+    ------
     str
-        The path, for SCIP's parameter ``nlpi/ipopt/optfile``.
+        The file's path, for SCIP's parameter ``nlpi/ipopt/optfile``.
     """
-    path = Path(tempfile.gettempdir()) / "modcore-ipopt.opt"
-    if not path.exists() or path.read_text() != IPOPT_OPTIONS:
-        path.write_text(IPOPT_OPTIONS)
-    return str(path)
+    folder = Path(tempfile.mkdtemp(prefix="modcore-ipopt-"))
+    try:
+        path = folder / "ipopt.opt"
+        path.write_text(IPOPT_OPTIONS, encoding="ascii")
+        yield str(path)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)

@@ -1,15 +1,23 @@
 """The independent verifier: re-checks a result against its scene, trusting no solver.
 
-It reads only the scene, the robot's dynamics (A, B and bounds) and the
-result's arrays, and checks the start, the dynamics residual of every step,
-every bound, the square separation of every obstacle at every step, and the
-costs, which it recomputes.  The clearance *between* steps (straight motion of
+It reads only the scene, the robot's dynamics (A and B) and the result's
+arrays, and checks ``tau``, the status, the start, the dynamics residual of
+every step, every bound, the square separation of every obstacle at every
+step, and the costs, which it recomputes.  It depends on no plugin: the
+spec's two robot models and the obstacle model are its own
+(:mod:`modcore.spec_dynamics`, from the spec's equations), and the bounds are
+the scene's (``u_max``, ``v_max``, ``robot.bounds``, each obstacle's boxes),
+never what a plugin declares.  A robot model the spec does not define needs
+its dynamics passed in (the CLI, which composes the plugins, passes the
+installed one).  A whole result *file* is checked by
+:func:`modcore.verify_file.verify_file`, which calls this.  The clearance *between* steps (straight motion of
 robot and obstacles, sampled) is reported as information: the paper's problem
 checks steps only.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -17,8 +25,11 @@ import numpy as np
 
 from modcore.costs import compute_costs
 from modcore.dynamics import RobotDynamics
+from modcore.errors import ModcoreError
 from modcore.result import Result
 from modcore.scene import AXES, Scene
+from modcore.spec_dynamics import SPEC_ROBOT_MODELS, scene_robot_bounds, spec_robot_dynamics
+from modcore.status import Status
 
 DEFAULT_TOLERANCE = 1e-5
 """Absolute slack allowed on residuals, bounds and separation (solver feasibility tolerance)."""
@@ -66,17 +77,43 @@ def verify(
 ) -> Verification:
     """Check ``result`` against ``scene``; see the module docstring for what is checked.
 
-    ``dynamics`` defaults to the installed plugin named by ``scene.robot.model``.
-    A result without a solution verifies trivially (nothing to check).
-    """
-    if dynamics is None:
-        from modcore.plugin import default_registry
+    Parameters
+    ----------
+    scene
+        The scene the result claims to solve.
+    result
+        The result; one without a solution verifies trivially (nothing to check).
+    dynamics
+        The robot model, needed only for a model the spec does not define; for
+        ``single_integrator`` and ``double_integrator`` the verifier's own
+        (:mod:`modcore.spec_dynamics`) is used whatever is passed.
+    tolerance
+        Absolute slack on residuals, bounds and separation.
+    cost_tolerance
+        Relative slack on a reported cost against the recomputed one.
 
-        dynamics = default_registry().get("dynamics", scene.robot.model)()
+    Returns
+    -------
+    Verification
+        ``ok`` and the failures, with the measured residuals and costs.
+
+    Raises
+    ------
+    ModcoreError
+        For a robot model outside the spec with no ``dynamics`` given.
+    """
+    dynamics = reference_dynamics(scene, dynamics)
     report = Verification(ok=True, tolerance=tolerance)
     if not result.has_solution:
         return report
     failures = report.failures
+    if result.status not in (Status.OPTIMAL, Status.FEASIBLE):
+        failures.append(f"status {getattr(result.status, 'value', result.status)!r} carries a solution "
+                        "(only optimal and feasible may)")
+    if isinstance(result.tau, bool) or not isinstance(result.tau, (int, float)) or not math.isclose(result.tau, scene.tau, rel_tol=1e-12):
+        failures.append(f"tau {result.tau!r} is not the scene's {scene.tau!r}")
+    if result.robot_model is not None and result.robot_model != scene.robot.model:
+        failures.append(f"robot_model {result.robot_model!r} is not the scene's {scene.robot.model!r}")
     robot = np.asarray(result.robot, float)
     controls = np.asarray(result.controls, float)
     if not _shapes_ok(scene, result, robot, controls, dynamics, failures):
@@ -102,9 +139,10 @@ def verify(
         failures.append(f"robot dynamics residual {report.dynamics_residual:.3g} at step {k + 1} -> {k + 2}")
 
     # Bounds.
+    state_lo, state_hi, control_lo, control_hi = scene_robot_bounds(dynamics, scene.robot)
     bound_checks = [
-        ("robot state", robot, *dynamics.state_bounds(scene.robot)),
-        ("robot control", controls, *dynamics.control_bounds(scene.robot)),
+        ("robot state", robot, state_lo, state_hi),
+        ("robot control", controls, control_lo, control_hi),
     ]
     for i, obstacle in enumerate(scene.obstacles):
         lo = np.array([obstacle.bounds.get(a_, (-np.inf, np.inf))[0] for a_ in AXES])
@@ -157,6 +195,37 @@ def verify(
             failures.append(f"reported {name} {claimed:.8g} differs from the recomputed {actual:.8g}")
     report.ok = not failures
     return report
+
+
+def reference_dynamics(scene: Scene, dynamics: RobotDynamics | None = None) -> RobotDynamics:
+    """The robot model the verifier holds ``scene`` to: the spec's own, or the one passed for another model.
+
+    Parameters
+    ----------
+    scene
+        The scene; its ``robot.model`` picks the model.
+    dynamics
+        The model for a ``robot.model`` the spec does not define.
+
+    Returns
+    -------
+    RobotDynamics
+        :mod:`modcore.spec_dynamics`' model for a spec model, else ``dynamics``.
+
+    Raises
+    ------
+    ModcoreError
+        For a model outside the spec with no ``dynamics`` given.
+    """
+    spec = spec_robot_dynamics(scene.robot.model)
+    if spec is not None:
+        return spec
+    if dynamics is None:
+        raise ModcoreError(
+            f"verify: robot model {scene.robot.model!r} is not one of the spec's "
+            f"({', '.join(SPEC_ROBOT_MODELS)}); pass its dynamics (verify(scene, result, dynamics))"
+        )
+    return dynamics
 
 
 def _shapes_ok(

@@ -47,10 +47,10 @@ def test_an_miqp_solver_that_is_not_installed_is_refused_on_solve() -> None:
 
 def test_options_are_mapped_per_solver_and_merged_with_solver_options() -> None:
     scip = backend(solver_options={"scip_params": {"limits/nodes": 100}})
-    kwargs = scip._solve_kwargs(SolveOptions(time_limit=5.0, mip_gap=0.01, threads=1, seed=3))
+    kwargs = scip._solve_kwargs(SolveOptions(time_limit=5.0, mip_gap=0.01, threads=1, seed=3), "/private/ipopt.opt")
     params = kwargs["scip_params"]
     assert params["limits/time"] == 5.0 and params["limits/gap"] == 0.01 and params["limits/nodes"] == 100
-    assert params["randomization/randomseedshift"] == 3 and "nlpi/ipopt/optfile" in params
+    assert params["randomization/randomseedshift"] == 3 and params["nlpi/ipopt/optfile"] == "/private/ipopt.opt"
     assert SOLVER_PROFILES["GUROBI"].time_limit(7.0) == {"TimeLimit": 7.0}
     assert SOLVER_PROFILES["CPLEX"].time_limit(7.0) == {"cplex_params": {"timelimit": 7.0}}
     assert _merge({"cplex_params": {"timelimit": 1}}, {"cplex_params": {"threads": 2}}) == {

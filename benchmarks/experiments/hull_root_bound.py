@@ -40,7 +40,8 @@ import numpy as np
 import pyscipopt
 from pyscipopt import quicksum
 
-IPOPT_OPTIONS = str(Path(tempfile.gettempdir()) / "modcore-ipopt.opt")
+IPOPT_FOLDER = tempfile.TemporaryDirectory(prefix="modcore-ipopt-")  # private to this run, removed at exit
+IPOPT_OPTIONS = str(Path(IPOPT_FOLDER.name) / "ipopt.opt")
 Path(IPOPT_OPTIONS).write_text("mumps_pivot_order 0\n")
 
 def build(scene, hull=True, bigm=True):

@@ -16,6 +16,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Sequence
 
+from modcore.atomic_write import atomic_output
 from modcore.bench.report import _short, with_epsilon
 from modcore.bench.store import FINISHED, decode_result
 from modcore.result import Result
@@ -78,7 +79,8 @@ def write_grid(rows: Sequence[dict[str, Any]], model: str, path: Path) -> bool:
                 text.set_fontsize(4)
     fig.suptitle(f"{model}: rows m = {', '.join(map(str, ms))}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_output(path) as temporary:  # the figure whole or not at all (a temporary file, renamed)
+        fig.savefig(temporary)
     plt.close(fig)
     return True
 
@@ -114,7 +116,8 @@ def write_tradeoff(rows: Sequence[dict[str, Any]], path: Path) -> bool:
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_output(path) as temporary:  # the figure whole or not at all (a temporary file, renamed)
+        fig.savefig(temporary)
     plt.close(fig)
     return True
 

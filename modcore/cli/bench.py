@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from modcore.cli.common import EXIT_NO_SOLUTION, EXIT_SOLVED, integer, nonnegative_float, positive_float
+from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, nonnegative_float, output_path, positive_float,
+                                save_output)
 from modcore.errors import ModcoreError
 
 __all__ = ["add_parser", "run"]
@@ -68,6 +69,12 @@ def run(args: argparse.Namespace) -> int:
         matrix = Matrix(scenes=overrides.pop("scenes"))
     if args.figures and Path(args.figures).exists() and not Path(args.figures).is_dir():
         raise ModcoreError(f"--figures {args.figures}: exists and is not a folder")
+    # every output checked before any run; the CSV and figures written whole (temporary file, renamed)
+    reading = (args.matrix, *(args.scenes or ()))
+    _check_store(args.store, reading)
+    csv_path = output_path(args.csv, "--csv", (*reading, args.store))
+    if args.figures:
+        _check_folder(args.figures, "--figures")
     with Store(args.store) as store:
         keys = None
         failed = 0
@@ -93,9 +100,10 @@ def run(args: argparse.Namespace) -> int:
             print()
             print(format_details(rows, all_rows, markdown=args.markdown))
         print(f"\n{len(rows)} run(s) reported from {args.store}")
-        if args.csv:
-            count = store.export_csv(args.csv, rows)
-            print(f"{count} run(s) exported to {args.csv}")
+        if csv_path is not None:
+            counts: list[int] = []
+            line = save_output(csv_path, lambda path: counts.append(store.export_csv(path, rows)), "csv")
+            print(f"{counts[-1] if counts else 0} run(s) exported: {line}")
         if args.figures:
             from modcore.bench.figures import write_figures
 
@@ -114,3 +122,45 @@ def _values(text: str | None, kind: type, flag: str):  # type: ignore[no-untyped
         return parse_list(text, kind)
     except ValueError:
         raise ModcoreError(f"bench: {flag} {text!r}: expected comma-separated {kind.__name__} values") from None
+
+
+SQLITE_HEADER = b"SQLite format 3\x00"
+"""The first 16 bytes of every SQLite database file."""
+
+
+def _check_store(store: str, reading: tuple[str | None, ...]) -> None:
+    """Refuse, before any run, a ``--store`` that is a folder, a special or read-only file, not SQLite, or an input."""
+    import os
+    import stat
+
+    path = Path(store)
+    if path.exists():
+        info = path.stat()
+        if stat.S_ISDIR(info.st_mode):
+            raise ModcoreError(f"--store {store}: is a folder; give an SQLite file name")
+        if not stat.S_ISREG(info.st_mode):
+            raise ModcoreError(f"--store {store}: is not a regular file (a device, pipe or socket)")
+        with open(path, "rb") as handle:
+            head = handle.read(len(SQLITE_HEADER))
+        if info.st_size and head != SQLITE_HEADER:
+            raise ModcoreError(f"--store {store}: exists and is not an SQLite file; give a new name or a bench store")
+        if not info.st_mode & 0o222 or not os.access(path, os.W_OK):
+            raise ModcoreError(f"--store {store}: is read-only")
+    for source in reading:
+        if source is not None and Path(source).exists() and path.exists() and os.path.samefile(source, path):
+            raise ModcoreError(f"--store {store}: is the input file {source}")
+    _check_folder(path.parent if str(path.parent) else Path("."), "--store")
+
+
+def _check_folder(folder: str | Path, flag: str) -> None:
+    """A folder that exists and is writable, or whose nearest existing ancestor is (it will be made)."""
+    import os
+
+    folder = Path(folder)
+    ancestor = folder
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ModcoreError(f"{flag} {folder}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ModcoreError(f"{flag} {folder}: folder {ancestor} is not writable")

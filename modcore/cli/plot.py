@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from modcore.cli.common import EXIT_SOLVED, load_scene
+from modcore.cli.common import EXIT_SOLVED, load_scene, output_path, save_output
 from modcore.errors import ModcoreError
 
 __all__ = ["add_parser", "run"]
@@ -23,10 +23,10 @@ def run(args: argparse.Namespace) -> int:
     from modcore.plot import plot_result
     from modcore.result import Result
 
+    target = output_path(args.output, "output", (args.scene, args.result), figure=True)
     scene = load_scene(args.scene)
     result = Result.read_json(args.result)
     if not result.has_solution:
         raise ModcoreError(f"{args.result}: status {result.status.value}, nothing to draw")
-    plot_result(scene, result, args.output)
-    print(f"figure written to {args.output}")
+    print(save_output(target, lambda path: plot_result(scene, result, path), "figure"))
     return EXIT_SOLVED

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, check_writable, integer, load_scene,
-                                nonnegative_float, option_flag, positive_float)
+from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, load_scene, nonnegative_float,
+                                output_path, positive_float, save_output)
 from modcore.config import SolveConfig, load_config
-from modcore.input_limits import DEFAULT_MAX_MODEL_SIZE
-from modcore.options import COMMON_SOLVE_OPTIONS
+from modcore.errors import ModcoreError
 
 __all__ = ["add_parser", "run"]
 
@@ -21,19 +20,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     solve.add_argument("--encoding", help="collision-encoding plugin (default bigm)")
     solve.add_argument("--slicing", help="horizon-slicing plugin (default uniform)")
     solve.add_argument("--slices", type=integer(1), help="number of slices m (default 1: exact)")
-    solve.add_argument("--time-limit", type=option_flag(COMMON_SOLVE_OPTIONS["time_limit"]),
-                       help="time limit of the whole command in seconds (build, presolve, every window), <= 1e9")
-    solve.add_argument("--mip-gap", type=option_flag(COMMON_SOLVE_OPTIONS["mip_gap"]),
-                       help="relative gap at which to stop")
-    solve.add_argument("--threads", type=option_flag(COMMON_SOLVE_OPTIONS["threads"], int),
-                       help="solver threads (1-1024; the backend may allow fewer: scip 64)")
-    solve.add_argument("--seed", type=option_flag(COMMON_SOLVE_OPTIONS["seed"], int),
-                       help="solver random seed (0-2147483647)")
-    solve.add_argument("--max-model-size", type=integer(0), metavar="N",
-                       help=f"refuse a scene whose model is estimated above N variables (default "
-                            f"{DEFAULT_MAX_MODEL_SIZE:,}; 0: no limit)")
-    solve.add_argument("--no-size-limit", dest="max_model_size", action="store_const", const=0,
-                       help="no model-size limit (for a machine with the memory)")
+    solve.add_argument("--time-limit", type=positive_float, help="time limit in seconds")
+    solve.add_argument("--mip-gap", type=nonnegative_float, help="relative gap at which to stop")
+    solve.add_argument("--threads", type=integer(1), help="solver threads")
+    solve.add_argument("--seed", type=integer(0), help="solver random seed")
     solve.add_argument("--compare-exact", action="store_true", default=None,
                        help="also solve unsliced in the same run and report epsilon, deltas and the bound")
     solve.add_argument("--reference-objective", type=positive_float,
@@ -71,26 +61,35 @@ def run(args: argparse.Namespace) -> int:
         polish=args.polish,
         objective_cap=args.objective_cap,
         obstacle_model=args.obstacle_model,
-        max_model_size=args.max_model_size,
     )
     scene = load_scene(args.scene)
-    for target in (args.json, args.plot):
-        check_writable(target)
+    # every output checked before the solve starts; each written whole (temporary file, renamed) or to a fallback
+    reading = (args.scene, args.config)
+    json_path = output_path(args.json, "--json", reading)
+    plot_path = output_path(args.plot, "--plot", reading, figure=True)
+    if json_path is not None and plot_path is not None and json_path.resolve() == plot_path.resolve():
+        raise ModcoreError(f"--plot {args.plot}: the same file as --json {args.json}")
     planner = Planner(config)
     result = planner.solve(scene)
-    if args.json:
-        result.write_json(args.json)
-    if args.plot and result.has_solution:
+    written = []
+    if json_path is not None:
+        written.append(save_output(json_path, lambda path: path.write_text(result.to_json() + "\n", encoding="utf-8"),
+                                   "result"))
+    if plot_path is not None and result.has_solution:
         from modcore.plot import plot_result
 
-        plot_result(scene, result, args.plot)
+        written.append(save_output(plot_path, lambda path: plot_result(scene, result, path), "figure"))
     if not args.quiet:
-        print(summary(scene, result, args))
+        print(summary(scene, result, args, written))
     return EXIT_SOLVED if result.status.has_solution else EXIT_NO_SOLUTION
 
 
-def summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no-untyped-def]
-    """The lines ``modcore solve`` prints: status, model size, costs, moved obstacles, verdict, files."""
+def summary(scene, result, args: argparse.Namespace, written: list[str] | None = None) -> str:  # type: ignore[no-untyped-def]
+    """The lines ``modcore solve`` prints: status, model size, costs, moved obstacles, verdict, files.
+
+    ``written`` holds the lines saying where each output went (:func:`modcore.cli.common.save_output`);
+    without it the flags' paths are listed.
+    """
     lines = [f"scene {scene.name!r}: {result.status.value} in {result.solve_seconds:.2f} s "
              f"(backend {result.backend}, encoding {result.encoding}, "
              f"slicing {result.slicing.get('strategy')} m={result.slicing.get('m')})"]
@@ -116,9 +115,12 @@ def summary(scene, result, args: argparse.Namespace) -> str:  # type: ignore[no-
     elif result.message:
         lines.append(f"  {result.message}")
     lines += slicing_lines(result)
-    for target, label in ((args.json, "result"), (args.plot if result.has_solution else None, "figure")):
-        if target:
-            lines.append(f"  {label} written to {target}")
+    if written is not None:
+        lines += [f"  {line}" for line in written]
+    else:
+        for target, label in ((args.json, "result"), (args.plot if result.has_solution else None, "figure")):
+            if target:
+                lines.append(f"  {label} written to {target}")
     return "\n".join(lines)
 
 

@@ -38,7 +38,7 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
-from modcore.options import COMMON_SOLVE_OPTIONS, Option
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.solver_support import ipopt_option_file, scip_verdict
 
@@ -51,7 +51,7 @@ class SolverProfile:
     mip_gap: Callable[[float], dict[str, Any]] = lambda g: {}
     threads: Callable[[int], dict[str, Any]] = lambda n: {}
     seed: Callable[[int], dict[str, Any]] = lambda s: {}
-    defaults: Callable[[], dict[str, Any]] = lambda: {}
+    defaults: Callable[[str | None], dict[str, Any]] = lambda ipopt_file: {}
     native: Callable[[Any], tuple[str | None, str, float | None, float | None]] = (
         lambda stats: (None, "", None, None)
     )
@@ -59,9 +59,9 @@ class SolverProfile:
     ``optimal``, ``limit``, ``infeasible`` or None (unknown: trust cvxpy's label)."""
 
 
-def _scip_defaults() -> dict[str, Any]:
+def _scip_defaults(ipopt_file: str | None) -> dict[str, Any]:
     """SCIP's Ipopt workaround, as the scip backend passes it (:func:`modcore.solver_support.ipopt_option_file`)."""
-    return {"scip_params": {"nlpi/ipopt/optfile": ipopt_option_file()}}
+    return {"scip_params": {"nlpi/ipopt/optfile": ipopt_file}} if ipopt_file else {}
 
 
 def _scip_native(extra: Any) -> tuple[str | None, str, float | None, float | None]:
@@ -196,11 +196,6 @@ class CvxpyBackend(Backend):
     description = "cvxpy with an MIQP-capable solver (SCIP by default; GUROBI, CPLEX, MOSEK, XPRESS when installed)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False, exact=True, indicator=False)
     requires_modules = ("cvxpy",)
-    solve_option_spec = {  # the default route's (SCIP's) domains
-        **COMMON_SOLVE_OPTIONS,
-        "threads": Option(int | None, None, low=1, high=64, help="SCIP's lp/threads (the default route) accepts "
-                                                                  "at most 64"),
-    }
     option_spec = {
         "solver": Option(str, "SCIP", help="cvxpy solver name taking MIQP (SCIP, GUROBI, CPLEX, MOSEK, XPRESS, "
                                             "COPT)"),
@@ -239,9 +234,10 @@ class CvxpyBackend(Backend):
                 "always hold); choose a backend that declares indicator, or an encoding without them"
             )
         problem, x = self._problem(cp, model)
-        kwargs = self._solve_kwargs(options)
         try:
-            with warnings.catch_warnings():
+            # Ipopt's option file (SCIP's route) lives in a private folder of this solve only
+            with ipopt_option_file() as ipopt_file, warnings.catch_warnings():
+                kwargs = self._solve_kwargs(options, ipopt_file)
                 # "Solution may be inaccurate": the status is read from the solver's own statistics below
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
                 problem.solve(solver=solver, verbose=options.verbose, **kwargs)
@@ -315,9 +311,9 @@ class CvxpyBackend(Backend):
                 objective = objective + 0.5 * cp.quad_form(x, cp.psd_wrap(model.P))
         return cp.Problem(cp.Minimize(objective), constraints), x
 
-    def _solve_kwargs(self, options: SolveOptions) -> dict[str, Any]:
+    def _solve_kwargs(self, options: SolveOptions, ipopt_file: str | None = None) -> dict[str, Any]:
         profile = SOLVER_PROFILES.get(self.options["solver"], SolverProfile())
-        tables = [profile.defaults()]
+        tables = [profile.defaults(ipopt_file)]
         if options.time_limit is not None:
             tables.append(profile.time_limit(float(options.time_limit)))
         if options.mip_gap is not None:

@@ -14,6 +14,7 @@ SCIP's status names are shared with the cvxpy backend's SCIP route in
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from typing import Any
@@ -23,7 +24,7 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
-from modcore.options import COMMON_SOLVE_OPTIONS, Option
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.solver_support import ipopt_option_file, scip_verdict
 from .events import IncumbentTrace, RootBound
@@ -41,12 +42,6 @@ class ScipBackend(Backend):
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
                                 lazy=True, cuts=True)
     requires_modules = ("pyscipopt",)
-    solve_option_spec = {
-        **COMMON_SOLVE_OPTIONS,
-        "threads": Option(int | None, None, low=1, high=64, help="SCIP's lp/threads accepts at most 64"),
-        "time_limit": Option(float | None, None, above=0, high=1e9, help="SCIP's limits/time accepts up to 1e20; "
-                                                                         "the core's limit is 1e9 s"),
-    }
     option_spec = {
         "parameters": Option(dict, {}, help="raw SCIP parameters, e.g. {'limits/nodes' = 1000}"),
         "ipopt_workaround": Option(bool, True, help="pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap "
@@ -58,6 +53,11 @@ class ScipBackend(Backend):
     }
 
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        # Ipopt's option file lives in a private folder of this solve only (modcore.solver_support).
+        with ipopt_option_file() if self.options["ipopt_workaround"] else contextlib.nullcontext() as optfile:
+            return self._solve(model, options, optfile)
+
+    def _solve(self, model: MIQPModel, options: SolveOptions, optfile: str | None) -> BackendResult:
         import pyscipopt
 
         start = time.perf_counter()
@@ -65,7 +65,7 @@ class ScipBackend(Backend):
         scip = pyscipopt.Model(model.name)
         if not options.verbose:
             scip.hideOutput()
-        self._set_parameters(scip, options, start)
+        self._set_parameters(scip, options, start, optfile)
         root = RootBound.install(scip)
         trace = IncumbentTrace.install(scip, start)
         variables = self._add_variables(scip, model)
@@ -114,9 +114,9 @@ class ScipBackend(Backend):
         return complete_warm_start(model, x0, self, options)
 
     # ---- building ------------------------------------------------------------------
-    def _set_parameters(self, scip: Any, options: SolveOptions, start: float) -> None:
-        if self.options["ipopt_workaround"]:
-            scip.setParam("nlpi/ipopt/optfile", ipopt_option_file())
+    def _set_parameters(self, scip: Any, options: SolveOptions, start: float, optfile: str | None = None) -> None:
+        if optfile is not None:
+            scip.setParam("nlpi/ipopt/optfile", optfile)
         if options.mip_gap is not None:
             scip.setParam("limits/gap", options.mip_gap)
         if options.seed is not None:

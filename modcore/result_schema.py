@@ -1,0 +1,121 @@
+"""The result file's JSON Schema (``modcore/schemas/result.schema.json``) and its check, one line per fault.
+
+The schema states the spec's keys and types (section 3): required keys,
+numbers that are numbers (a bool or a string is not), arrays of arrays of
+numbers, and which keys a status allows (no arrays and null costs without a
+solution).  What needs the scene (shapes against ``T``, names, ``tau``,
+costs) is :mod:`modcore.verify_file`'s.
+
+Public API
+----------
+:func:`result_schema`, :func:`schema_failures`, :data:`SCHEMA_PATH`.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from importlib import resources
+from typing import Any
+
+__all__ = ["SCHEMA_PATH", "result_schema", "schema_failures"]
+
+SCHEMA_PATH = "schemas/result.schema.json"
+"""The schema's path inside the ``modcore`` package."""
+
+_JSON_TYPES = {dict: "an object", list: "an array", str: "a string", bool: "a bool", int: "a number",
+               float: "a number", type(None): "null"}
+
+
+@functools.cache
+def result_schema() -> dict[str, Any]:
+    """The result file's JSON Schema (draft 2020-12), as shipped in the package.
+
+    Returns
+    -------
+    dict
+        The schema.
+    """
+    return json.loads(resources.files("modcore").joinpath(SCHEMA_PATH).read_text(encoding="utf-8"))
+
+
+@functools.cache
+def _validator():  # type: ignore[no-untyped-def]
+    from jsonschema import Draft202012Validator
+
+    return Draft202012Validator(result_schema())
+
+
+def schema_failures(data: Any, limit: int = 5) -> list[str]:
+    """What in ``data`` breaks the result schema, one short line each (at most ``limit``), in file order.
+
+    Parameters
+    ----------
+    data
+        A parsed result file.
+    limit
+        How many faults to report at most.
+
+    Returns
+    -------
+    list[str]
+        Empty when the data fit the schema; each line starts with the key's
+        path (``robot[3][1]: must be a number, got a bool``).
+    """
+    errors = sorted(_validator().iter_errors(data), key=lambda e: (len(e.absolute_path), _path(e.absolute_path)))
+    lines: list[str] = []
+    for error in errors:
+        line = _describe(error)
+        if line not in lines:
+            lines.append(line)
+        if len(lines) >= limit:
+            break
+    return lines
+
+
+def _path(parts: Any) -> str:
+    text = ""
+    for part in parts:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
+def _kind(value: Any) -> str:
+    return _JSON_TYPES.get(type(value), type(value).__name__)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _describe(error: Any) -> str:
+    """One line for a jsonschema error, never echoing a large value."""
+    where = _path(error.absolute_path) or "(the file)"
+    validator, expected, value = error.validator, error.validator_value, error.instance
+    if validator == "type":
+        names = [expected] if isinstance(expected, str) else list(expected)
+        wanted = " or ".join({"number": "a number", "integer": "an integer", "string": "a string",
+                              "array": "an array", "object": "an object", "null": "null"}.get(n, n) for n in names)
+        return f"{where}: must be {wanted}, got {_kind(value)}"
+    if validator == "required":
+        missing = [key for key in expected if isinstance(value, dict) and key not in value]
+        prefix = "" if where == "(the file)" else where + "."
+        status = value.get("status") if isinstance(value, dict) else None
+        because = f" (status {status!r} carries a solution)" if status in ("optimal", "feasible") and \
+            set(missing) & {"robot", "controls", "obstacles", "displacements"} else ""
+        return f"{prefix}{missing[0] if missing else '?'}: missing required key{because}"
+    if validator == "enum":
+        return f"{where}: must be one of {', '.join(map(str, expected))}, got {_short(value)}"
+    if validator == "const":
+        return f"{where}: must be {expected!r}, got {_short(value)}"
+    if validator in ("minimum", "exclusiveMinimum"):
+        sign = ">=" if validator == "minimum" else ">"
+        return f"{where}: must be {sign} {expected}, got {_short(value)}"
+    if validator == "minItems":
+        return f"{where}: must have at least {expected} items, got {len(value)}"
+    if validator == "maxItems":
+        return f"{where}: must have at most {expected} items, got {len(value)}"
+    if validator == "not" and expected == {}:
+        return f"{where}: present, but the status has no solution (arrays must be absent)"
+    return f"{where}: {error.message[:150]}"
