@@ -84,3 +84,17 @@ def test_margin_reaches_the_optimum_of_the_grown_robot(name):
     assert verify(ref.scene, result).ok and verify(_grown(ref.scene, MARGIN), result).ok
     assert _clearance(ref.scene, result) == pytest.approx(MARGIN, abs=1e-5)  # kept, and no more than needed
     assert result.model["encoding"]["margin"] == MARGIN  # the result says which problem it solved
+
+
+def test_margin_zero_writes_the_rows_of_bigm_tight():
+    """At the default the model is the built-in bigm-tight's, row for row: the paper's problem, as tight."""
+    registry = default_registry()
+    for name in ("fig2_small", "corridor_small", "free_path"):
+        scene = reference_problem(name).scene
+        robot, obstacle = registry.get("dynamics", scene.robot.model)(), registry.get("dynamics", "obstacle")()
+        ours = build_model(scene, robot, obstacle, ClearanceEncoding()).model
+        theirs = build_model(scene, robot, obstacle, registry.get("encoding", "bigm-tight")()).model
+        assert ours.n_binaries == theirs.n_binaries and ours.n_rows == theirs.n_rows, name
+        assert np.array_equal(ours.binary, theirs.binary), name
+        assert ours.A.shape == theirs.A.shape and (ours.A != theirs.A).nnz == 0, name
+        assert np.array_equal(ours.row_lower, theirs.row_lower) and np.array_equal(ours.row_upper, theirs.row_upper)
