@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 
 from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, load_scene, nonnegative_float,
-                                output_path, positive_float, save_output)
+                                option_flag, output_path, positive_float, save_output)
 from modcore.config import SolveConfig, load_config
 from modcore.errors import ModcoreError
+from modcore.input_limits import DEFAULT_MAX_MODEL_SIZE
+from modcore.options import COMMON_SOLVE_OPTIONS
 
 __all__ = ["add_parser", "run"]
 
@@ -20,10 +22,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     solve.add_argument("--encoding", help="collision-encoding plugin (default bigm)")
     solve.add_argument("--slicing", help="horizon-slicing plugin (default uniform)")
     solve.add_argument("--slices", type=integer(1), help="number of slices m (default 1: exact)")
-    solve.add_argument("--time-limit", type=positive_float, help="time limit in seconds")
-    solve.add_argument("--mip-gap", type=nonnegative_float, help="relative gap at which to stop")
-    solve.add_argument("--threads", type=integer(1), help="solver threads")
-    solve.add_argument("--seed", type=integer(0), help="solver random seed")
+    solve.add_argument("--time-limit", type=option_flag(COMMON_SOLVE_OPTIONS["time_limit"]),
+                       help="time limit of the whole command in seconds (build, presolve, every window), <= 1e9")
+    solve.add_argument("--mip-gap", type=option_flag(COMMON_SOLVE_OPTIONS["mip_gap"]),
+                       help="relative gap at which to stop")
+    solve.add_argument("--threads", type=option_flag(COMMON_SOLVE_OPTIONS["threads"], int),
+                       help="solver threads (1-1024; the backend may allow fewer: scip 64)")
+    solve.add_argument("--seed", type=option_flag(COMMON_SOLVE_OPTIONS["seed"], int),
+                       help="solver random seed (0-2147483647)")
+    solve.add_argument("--max-model-size", type=integer(0), metavar="N",
+                       help=f"refuse a scene whose model is estimated above N variables (default "
+                            f"{DEFAULT_MAX_MODEL_SIZE:,}; 0: no limit)")
+    solve.add_argument("--no-size-limit", dest="max_model_size", action="store_const", const=0,
+                       help="no model-size limit (for a machine with the memory)")
     solve.add_argument("--compare-exact", action="store_true", default=None,
                        help="also solve unsliced in the same run and report epsilon, deltas and the bound")
     solve.add_argument("--reference-objective", type=positive_float,
@@ -61,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         polish=args.polish,
         objective_cap=args.objective_cap,
         obstacle_model=args.obstacle_model,
+        max_model_size=args.max_model_size,
     )
     scene = load_scene(args.scene)
     # every output checked before the solve starts; each written whole (temporary file, renamed) or to a fallback

@@ -38,7 +38,7 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
-from modcore.options import Option
+from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
 from modcore.solver_support import ipopt_option_file, scip_verdict
 
@@ -196,6 +196,11 @@ class CvxpyBackend(Backend):
     description = "cvxpy with an MIQP-capable solver (SCIP by default; GUROBI, CPLEX, MOSEK, XPRESS when installed)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False, exact=True, indicator=False)
     requires_modules = ("cvxpy",)
+    solve_option_spec = {  # the default route's (SCIP's) domains
+        **COMMON_SOLVE_OPTIONS,
+        "threads": Option(int | None, None, low=1, high=64, help="SCIP's lp/threads (the default route) accepts "
+                                                                  "at most 64"),
+    }
     option_spec = {
         "solver": Option(str, "SCIP", help="cvxpy solver name taking MIQP (SCIP, GUROBI, CPLEX, MOSEK, XPRESS, "
                                             "COPT)"),

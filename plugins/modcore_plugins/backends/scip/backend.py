@@ -24,7 +24,7 @@ import numpy as np
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
-from modcore.options import Option
+from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
 from modcore.solver_support import ipopt_option_file, scip_verdict
 from .events import IncumbentTrace, RootBound
@@ -42,6 +42,12 @@ class ScipBackend(Backend):
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
                                 lazy=True, cuts=True)
     requires_modules = ("pyscipopt",)
+    solve_option_spec = {
+        **COMMON_SOLVE_OPTIONS,
+        "threads": Option(int | None, None, low=1, high=64, help="SCIP's lp/threads accepts at most 64"),
+        "time_limit": Option(float | None, None, above=0, high=1e9, help="SCIP's limits/time accepts up to 1e20; "
+                                                                         "the core's limit is 1e9 s"),
+    }
     option_spec = {
         "parameters": Option(dict, {}, help="raw SCIP parameters, e.g. {'limits/nodes' = 1000}"),
         "ipopt_workaround": Option(bool, True, help="pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap "
