@@ -289,7 +289,8 @@ def _check_fields(spec: Any, prefix: str, fail: Callable[[str, str], SceneError]
     if not dataclasses.is_dataclass(spec):
         _walk(spec, prefix, COORDINATE_LIMIT, fail)
         return
-    for item in dataclasses.fields(spec):
+    # radius last: a shape's radius is derived from its half_extents or vertices, which the user wrote
+    for item in sorted(dataclasses.fields(spec), key=lambda f: f.name == "radius"):
         if item.name not in _UNCHECKED_KEYS:
             _walk(getattr(spec, item.name, None), f"{prefix}.{item.name}", _field_limit(item.name), fail)
 
@@ -413,8 +414,9 @@ def estimate_model_size(scene: Any) -> ModelSizeEstimate:
     contacts = count * (count - 1) // 2 if getattr(scene, "obstacle_contacts", False) is True else 0
     pairs = steps * (-(-sides // 4) + contacts)
     key = "obstacles" if count > steps else "horizon"
-    return ModelSizeEstimate(variables=11 * pairs + 12 * steps, binaries=4 * pairs, rows=10 * pairs + 8 * steps,
-                             key=key)
+    safety = 2 if getattr(scene, "continuous_safety", False) is True else 1  # rows between steps too
+    return ModelSizeEstimate(variables=11 * pairs + 12 * steps, binaries=4 * safety * pairs,
+                             rows=10 * safety * pairs + 8 * steps, key=key)
 
 
 def check_model_size(scene: Any, limit: int | None) -> ModelSizeEstimate:
