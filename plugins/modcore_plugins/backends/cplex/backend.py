@@ -218,7 +218,9 @@ class CplexBackend(Backend):
         """CPLEX's objective is ``q'x + 0.5 x'Qx`` (plus an offset): ``Q`` is ``P`` itself, column by column."""
         import cplex
 
-        if model.has_quadratic_objective:
+        if model.has_quadratic_objective and model.is_separable:
+            problem.objective.set_quadratic(model.P.diagonal().tolist())  # a list of floats: the diagonal
+        elif model.has_quadratic_objective:
             p = ((model.P + model.P.T) * 0.5).tocsc()
             p.eliminate_zeros()
             problem.objective.set_quadratic([
