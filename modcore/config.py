@@ -23,6 +23,7 @@ kind::
     probe_share = 0.2       # share of the time limit probing may take
     obstacle_model = "obstacle"   # the ObstacleDynamics plugin that moves every obstacle
     max_model_size = 300000 # refuse a scene whose model is estimated above this many variables; 0: no limit
+    continuous_safety = true   # optional: override the scene's key (separation along every step, no corner cut)
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
     [polish_options]        # passed to the polish backend, e.g. solver = "highs"
@@ -72,6 +73,8 @@ class SolveConfig:
     obstacle_model: str = "obstacle"  # modcore.dynamics.OBSTACLE_MODEL, the built-in eq. obs_dyn
     max_model_size: int = DEFAULT_MAX_MODEL_SIZE
     """Refuse a scene whose model is estimated above this many variables (:mod:`modcore.input_limits`); 0: no limit."""
+    continuous_safety: bool | None = None
+    """Override the scene's ``continuous_safety`` (segment-safe rows beside the encoding's); None: the scene's."""
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -125,6 +128,8 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
     for key in ("verbose", "polish", "compare_exact", "probe"):
         if not isinstance(getattr(config, key), bool):
             raise ConfigError(f"{source}: {key}: must be true or false, got {getattr(config, key)!r}")
+    if config.continuous_safety is not None and not isinstance(config.continuous_safety, bool):
+        raise ConfigError(f"{source}: continuous_safety: must be true or false, got {config.continuous_safety!r}")
     for key in _OPTION_TABLES:
         if not isinstance(getattr(config, key), Mapping):
             raise ConfigError(f"{source}: {key}: must be a table")

@@ -1,31 +1,42 @@
-"""The toolkit of collision encodings: the side geometry of ``max(|dx|, |dy|) >= R``.
+"""The toolkit of collision encodings: the side geometry of the separation disjunction.
 
-The square separation of a robot and obstacle ``i`` at a step is the
+The paper's square separation of a robot and obstacle ``i`` at a step is the
 disjunction of four *sides*: the robot is right of, left of, above or below
 the obstacle, by at least ``R = r_robot + r_i``.  Side ``j`` reads
-``s_j >= R`` with the signed distance ``s_j = sign_j (p - o)[axis_j]``.
-Every encoding writes rows of that form; this module holds what they share,
-so that an encoding is only its own idea (how the binaries choose a side):
+``s_j >= c_j`` with the signed distance ``s_j = n_j . (p - o)``.  A
+rectangle has the same four sides with ``c = r_robot + hx`` or
+``r_robot + hy``; a polygon one side per edge of its Minkowski sum with the
+robot's square; with ``obstacle_contacts`` obstacle pairs are separated
+alike (the pairs and their sides: :class:`modcore.encoding.SeparationPairs`,
+``context.geometry``; the first ``n`` pairs are the robot against each
+obstacle).  Every encoding writes rows of that form; this module holds what
+they share, so that an encoding is only its own idea (how the binaries
+choose a side):
 
 - :data:`SIDES`, :data:`SIDE_AXIS`, :data:`SIDE_SIGN` and
-  :func:`side_distance`: the four sides, once;
+  :func:`side_distance`: the four axis sides, once;
 - :func:`side_reach` and :class:`SideReach`: the *reach boxes*, the interval
   each side's ``s_j`` can take inside the model's (valid) variable bounds,
   and what follows from them -- the pairs that are always apart, the sides
   that can never hold, the smallest valid M of every row;
-- :func:`side_terms`, :func:`add_side_rows` (``s_j + M xi >= R``, one M per
+- :func:`global_big_m`: one M valid for every row (``bigm``'s);
+- :func:`side_terms`, :func:`add_side_rows` (``s_j + M xi >= c_j``, one M per
   row) and :func:`add_one_side_rows` (at least one side holds);
 - :func:`add_tight_big_m`: the whole tight big-M form, for the pairs an
   encoding leaves to it (``bigm-tight`` is this function alone);
-- :data:`TOLERANCE`: how close to ``R`` a reach counts as reaching it;
+- :func:`transitions` and :func:`add_segment_rows`: the segment-safe rows
+  (one side at both ends of every step), the ``segment`` encoding and what
+  ``continuous_safety`` adds beside any encoding;
+- :data:`TOLERANCE`: how close to ``c_j`` a reach counts as reaching it;
 - :func:`path_bound` and :class:`PathBound`: the lower bound of the robot's
   cost through a position at a step, shared by ``modcore.cost_bounds`` (the
   boxes an objective cap implies) and cost cuts (``hull``).
 
 Every function takes numpy index arrays and adds vectorised rows; none
-knows a solver.  :data:`Entries` ``(i, s, j)`` name an obstacle, a position
-in ``reach.steps`` (not the step itself) and a side of every row;
-:data:`Terms` are rows' ``(coefficient, variable index)`` terms.
+knows a solver.  :data:`Entries` ``(i, s, j)`` name a pair (an obstacle, for
+the first ``n``), a position in ``reach.steps`` (not the step itself) and a
+side of every row; :data:`Terms` are rows' ``(coefficient, variable index)``
+terms.
 """
 
 from __future__ import annotations
@@ -52,6 +63,9 @@ __all__ = [
     "add_side_rows",
     "add_one_side_rows",
     "add_tight_big_m",
+    "transitions",
+    "add_segment_rows",
+    "global_big_m",
     "PathBound",
     "path_bound",
 ]
@@ -115,6 +129,14 @@ class SideReach:
     s_max: np.ndarray
     separation: np.ndarray
     steps: np.ndarray
+    present: np.ndarray | None = None
+
+    @property
+    def sides(self) -> np.ndarray:
+        """``(n, S, K)``: the sides that exist (a pair with fewer sides than ``K`` has the rest absent)."""
+        if self.present is None:
+            return np.ones(self.s_min.shape, bool)
+        return np.broadcast_to(self.present, self.s_min.shape)
 
     @property
     def always(self) -> np.ndarray:
@@ -136,7 +158,9 @@ class SideReach:
         """``(n, S, 4)``: sides that can hold; all four of a pair where none can, so that the model is infeasible."""
         can = self.can_hold
         hopeless = ~can.any(axis=2, keepdims=True)
-        return can | hopeless
+        if self.present is None:
+            return can | hopeless
+        return (can | hopeless) & self.sides
 
     @property
     def written(self) -> np.ndarray:
@@ -168,7 +192,7 @@ class SideReach:
             "pairs": int(needs.size),
             "pairs_encoded": int(needs.sum()),
             "pairs_never_close": int(needs.size - needs.sum()),
-            "sides_dropped": int((needs[..., None] & ~self.possible).sum()),
+            "sides_dropped": int((needs[..., None] & self.sides & ~self.possible).sum()),
         }
 
     def both(self, other: SideReach) -> SideReach:
@@ -191,7 +215,7 @@ class SideReach:
             The joint reach, with this reach's ``steps``.
         """
         return SideReach(np.minimum(self.s_min, other.s_min), np.minimum(self.s_max, other.s_max),
-                         self.separation, self.steps)
+                         self.separation, self.steps, self.present)
 
 
 def side_reach(model: MIQPModel, context: CollisionContext, steps: np.ndarray | None = None) -> SideReach:
@@ -212,15 +236,67 @@ def side_reach(model: MIQPModel, context: CollisionContext, steps: np.ndarray | 
         The intervals, shape ``(n_obstacles, len(steps), 4)``.
     """
     steps = context.steps if steps is None else steps
+    geometry = context.geometry
     lb, ub = model.lb, model.ub
-    robot = context.robot_position[steps]  # (S, 2)
-    obstacle = context.obstacle_position[:, steps]  # (n, S, 2)
-    d_min = lb[robot][None] - ub[obstacle]  # (n, S, 2): min of p - o
-    d_max = ub[robot][None] - lb[obstacle]
-    s_min = np.where(SIDE_SIGN > 0, d_min[..., SIDE_AXIS], -d_max[..., SIDE_AXIS])
-    s_max = np.where(SIDE_SIGN > 0, d_max[..., SIDE_AXIS], -d_min[..., SIDE_AXIS])
-    separation = np.broadcast_to(context.separation[:, None, None], s_min.shape)
-    return SideReach(s_min, s_max, separation, np.asarray(steps))
+    first = geometry.first[:, steps]  # (P, S, 2)
+    second = geometry.second[:, steps]
+    d_min = lb[first] - ub[second]  # (P, S, 2): min of p_first - p_second
+    d_max = ub[first] - lb[second]
+    s_min, s_max = _interval_dot(geometry.normals[:, None, :, :], d_min[:, :, None, :], d_max[:, :, None, :])
+    present = np.broadcast_to(geometry.present[:, None, :], s_min.shape)
+    s_min = np.where(present, s_min, -np.inf)
+    s_max = np.where(present, s_max, -np.inf)
+    separation = np.broadcast_to(geometry.offsets[:, None, :], s_min.shape)
+    return SideReach(s_min, s_max, separation, np.asarray(steps), None if geometry.present.all() else present)
+
+
+def _interval_dot(normal: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest and largest ``normal . d`` over the box ``low <= d <= high`` (last axis), ``0 * inf = 0``."""
+    with np.errstate(invalid="ignore"):
+        a, b = normal * low, normal * high
+    a = np.where(normal == 0, 0.0, a)
+    b = np.where(normal == 0, 0.0, b)
+    return np.minimum(a, b).sum(axis=-1), np.maximum(a, b).sum(axis=-1)
+
+
+def global_big_m(model: MIQPModel, context: CollisionContext) -> float:
+    """One M that frees every side row of every pair at every step: ``max c_j + max_j max (n_j . (p_second - p_first))``.
+
+    The offsets range over the union of the bodies' boxes over all steps
+    (the first bodies' box against the second bodies'), so for the paper's
+    squares it is ``max_i R_i + max over x, y of max(robot_hi - obstacle_lo,
+    obstacle_hi - robot_lo)`` (``bigm``'s M).
+
+    Parameters
+    ----------
+    model
+        The model being built; its bounds on the position variables are read.
+    context
+        The encoding's context (every pair of ``context.geometry``).
+
+    Returns
+    -------
+    float
+        The M (0 with no pair).
+
+    Raises
+    ------
+    ModcoreError
+        When the positions are unbounded (no finite M).
+    """
+    geometry = context.geometry
+    if geometry.n_pairs == 0:
+        return 0.0
+    lb, ub = model.lb, model.ub
+    first, second = geometry.first, geometry.second
+    low = np.array([lb[second[..., a]].min() - ub[first[..., a]].max() for a in (0, 1)])  # of p_second - p_first
+    high = np.array([ub[second[..., a]].max() - lb[first[..., a]].min() for a in (0, 1)])
+    normals = geometry.normals[geometry.present]
+    _, reach = _interval_dot(normals, low[None, :], high[None, :])
+    m = float(geometry.offsets[geometry.present].max() + reach.max())
+    if not np.isfinite(m):
+        raise ModcoreError("the positions are unbounded, so no finite M exists; give robot.bounds in the scene")
+    return m
 
 
 def side_terms(context: CollisionContext, steps: np.ndarray, entries: Entries) -> Terms:
@@ -241,9 +317,13 @@ def side_terms(context: CollisionContext, steps: np.ndarray, entries: Entries) -
         Two terms, the robot's coordinate and the obstacle's.
     """
     i, s, j = entries
-    axis, sign = SIDE_AXIS[j], SIDE_SIGN[j]
+    geometry = context.geometry
     step = np.asarray(steps)[s]
-    return [(sign, context.robot_position[step, axis]), (-sign, context.obstacle_position[i, step, axis])]
+    normal = geometry.normals[i, j]  # (N, 2)
+    first, second = geometry.first[i, step], geometry.second[i, step]  # (N, 2)
+    # Zero coefficients are dropped by add_rows, so an axis side is the paper's two-term row.
+    return [(normal[:, 0], first[:, 0]), (normal[:, 1], first[:, 1]),
+            (-normal[:, 0], second[:, 0]), (-normal[:, 1], second[:, 1])]
 
 
 def add_side_rows(
@@ -305,7 +385,7 @@ def add_side_rows(
     ModcoreError
         When a relaxed row's M is not finite (the positions are unbounded).
     """
-    i = entries[0]
+    i, j = entries[0], entries[2]
     row_terms = side_terms(context, steps, entries) + list(terms or [])
     if binary is not None:
         if big_m is None:
@@ -316,7 +396,7 @@ def add_side_rows(
             raise ModcoreError(f"{name}: the positions are unbounded, so no finite M exists; "
                                "give robot.bounds in the scene")
         row_terms.append((m, np.maximum(binary, 0)))
-    lower = np.asarray(context.separation, float)[i] - offset
+    lower = context.geometry.offsets[i, j] - offset
     return model.add_rows(name, row_terms, lower=lower, indicator=None if indicator is None else (indicator, 1.0))
 
 
@@ -348,7 +428,7 @@ def add_one_side_rows(
     """
     side_binary = np.asarray(side_binary)
     present = side_binary >= 0
-    terms = [(present[..., j].astype(float), np.maximum(side_binary[..., j], 0)) for j in range(len(SIDES))]
+    terms = [(present[..., j].astype(float), np.maximum(side_binary[..., j], 0)) for j in range(side_binary.shape[-1])]
     if relaxes:
         return model.add_rows(name, terms, upper=present.sum(axis=-1) - 1.0)
     return model.add_rows(name, terms, lower=1.0, upper=1.0 if exactly_one else np.inf)
@@ -413,6 +493,86 @@ def add_tight_big_m(
             "M_mean": float(reach.big_m[with_binary].mean()) if with_binary.any() else 0.0,
         },
     )
+
+
+def transitions(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The transitions ``k -> k+1`` with both ends in ``steps``, and the steps in none of them.
+
+    Parameters
+    ----------
+    steps
+        Steps (0-based), any order.
+
+    Returns
+    -------
+    tuple
+        Start steps ``k``, end steps ``k + 1`` and the isolated steps.
+    """
+    steps = np.unique(np.asarray(steps, dtype=np.int64))
+    consecutive = np.diff(steps) == 1
+    start, end = steps[:-1][consecutive], steps[1:][consecutive]
+    isolated = np.setdiff1d(steps, np.concatenate([start, end]))
+    return start, end, isolated
+
+
+def add_segment_rows(
+    model: MIQPModel, context: CollisionContext, prefix: str, isolated: bool = True
+) -> EncodingReport:
+    """The segment-safe rows: for every pair and transition ``k -> k+1`` one side holds at both ends.
+
+    A side is a half-plane in the pairs' offset, which moves on a straight
+    line within a step, so a side that holds at both ends holds all along:
+    no corner is cut.  Per pair and transition a binary per possible side
+    relaxes it at *both* ends, ``s_j(k) + M_j(k) xi_j >= c_j`` and
+    ``s_j(k+1) + M_j(k+1) xi_j >= c_j`` (tight M of each end), and
+    ``sum xi <= c - 1``; a side that always holds at both ends makes the
+    transition safe (nothing written), one that cannot hold at an end is
+    dropped, a row at an end where the side always holds is left out, a
+    single side left is plain.  The ``segment`` encoding is this function;
+    ``continuous_safety`` adds it beside any encoding's own rows.
+
+    Parameters
+    ----------
+    model
+        The model to add to.
+    context
+        The encoding's context (every pair of :attr:`CollisionContext.geometry`).
+    prefix
+        Names: binaries ``<prefix>_side``, rows ``<prefix>_separation`` and ``<prefix>_one_side``.
+    isolated
+        Separate the steps of ``context.steps`` that are in no transition
+        pointwise (tight big-M, ``<prefix>_point``); False leaves them to
+        the caller (whose own rows separate every step).
+
+    Returns
+    -------
+    EncodingReport
+        Binaries and rows added; ``transitions`` counts as :meth:`SideReach.pair_counts`.
+    """
+    if context.n_pairs == 0 or len(context.steps) == 0:
+        return EncodingReport(0, 0, {"transitions": 0})
+    k_start, k_end, alone = transitions(context.steps)
+    rows_before = model.n_rows
+    start, end = side_reach(model, context, k_start), side_reach(model, context, k_end)
+    joint = start.both(end)  # the side must hold at both ends
+    keep, count = joint.written, joint.written_count
+    with_binary = keep & (count[..., None] > 1)
+    xi = model.add_variables(f"{prefix}_side", int(with_binary.sum()), binary=True)
+    binary_of = np.full(keep.shape, -1, dtype=np.int64)
+    binary_of[np.nonzero(with_binary)] = xi
+    for reach in (start, end):
+        write = np.nonzero(keep & ~reach.always)  # a side that always holds at this end needs no row there
+        binary, big_m = binary_of[write], reach.big_m[write]
+        add_side_rows(model, f"{prefix}_separation", context, reach.steps, write, binary, big_m)
+    add_one_side_rows(model, f"{prefix}_one_side", binary_of[np.nonzero(count > 1)])
+    binaries = int(xi.size)
+    details: dict[str, object] = {key.replace("pairs", "transitions"): v for key, v in joint.pair_counts().items()}
+    details["M_max"] = float(max(start.big_m[keep].max(), end.big_m[keep].max())) if keep.any() else 0.0
+    details["isolated_steps"] = int(len(alone))
+    if isolated and len(alone):
+        point = add_tight_big_m(model, context, side_reach(model, context, alone), f"{prefix}_point")
+        binaries += point.binaries
+    return EncodingReport(binaries, model.n_rows - rows_before, details)
 
 
 @dataclass(frozen=True)

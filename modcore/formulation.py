@@ -18,7 +18,8 @@ import numpy as np
 
 from modcore.cost_bounds import cap_bounds, free_path_cost, shrink_obstacle_boxes, shrink_robot_boxes, shrink_speeds
 from modcore.dynamics import LinearDynamics, ObstacleDynamics, RobotDynamics
-from modcore.encoding import CollisionContext, CollisionEncoding, CostView, EncodingReport
+from modcore.encoding import CollisionContext, CollisionEncoding, CostView, EncodingReport, scene_pairs
+from modcore.encodings import add_segment_rows
 from modcore.errors import ConfigError, SceneError
 from modcore.model import MIQPModel
 from modcore.scene import SCENE_TOLERANCE, Scene
@@ -259,6 +260,12 @@ def build_model(
     With ``objective_cap`` (the cost of a known solution) every box is cut to
     what a solution with ``J <= objective_cap`` can reach
     (:mod:`modcore.cost_bounds`): the optimum stays, the encoding's M shrink.
+    The pairs the encoding separates are the scene's shapes and, with
+    ``obstacle_contacts``, its obstacle pairs (:func:`modcore.encoding.scene_pairs`);
+    obstacles of one ``group`` get equal velocities; with
+    ``continuous_safety`` the segment-safe rows
+    (:func:`modcore.encodings.add_segment_rows`) are added beside the
+    encoding's own unless it is ``segment_safe`` already.
     """
     T, tau, w = scene.horizon, scene.tau, scene.weights
     n = len(scene.obstacles)
@@ -305,6 +312,7 @@ def build_model(
     )
     if n:
         _add_dynamics_rows(model, "obstacle_dynamics", obstacle_dynamics, tau, obstacle_state, obstacle_velocity)
+    _add_group_rows(model, scene, obstacle_velocity)
 
     # Objective (eqs. obj_x, obj_u_o), separable.
     pose = list(robot_dynamics.pose_indices)
@@ -327,13 +335,41 @@ def build_model(
 
     # Collision constraints, by the encoding.
     position = list(robot_dynamics.position_indices)
+    robot_position = robot_state[:, position]
+    obstacle_position = obstacle_state[:, :, list(obstacle_dynamics.position_indices)]
     context = CollisionContext(
         scene=scene,
-        robot_position=robot_state[:, position],
-        obstacle_position=obstacle_state[:, :, list(obstacle_dynamics.position_indices)],
+        robot_position=robot_position,
+        obstacle_position=obstacle_position,
         separation=np.array([scene.separation(o) for o in scene.obstacles], float),
         steps=np.arange(T),
         costs=_cost_view(scene, robot_dynamics, obstacle_dynamics, model, x1, o_start),
+        pairs=scene_pairs(scene, robot_position, obstacle_position),
     )
     report = encoding.encode(model, context)
+    if scene.continuous_safety and not encoding.segment_safe:
+        report = _add_continuous_safety(model, context, report)
     return BuiltModel(model, scene, robot_dynamics, obstacle_dynamics, report, None if cap is None else cap.cap)
+
+
+CONTINUOUS_PREFIX = "continuous"
+"""Names of the segment-safe rows ``continuous_safety`` adds (``continuous_side``, ``continuous_separation``, ...)."""
+
+
+def _add_continuous_safety(model: MIQPModel, context: CollisionContext, report: EncodingReport) -> EncodingReport:
+    """The segment-safe rows beside the encoding's own (every step is already separated by them: no isolated rows)."""
+    added = add_segment_rows(model, context, CONTINUOUS_PREFIX, isolated=False)
+    details = dict(report.details)
+    details["continuous_safety"] = {"binaries": added.binaries, "rows": added.rows, **added.details}
+    return EncodingReport(report.binaries + added.binaries, report.rows + added.rows, details)
+
+
+def _add_group_rows(model: MIQPModel, scene: Scene, velocity: np.ndarray) -> None:
+    """``s^m_k = s^first_k`` for every member ``m`` of a rigid group and every step: they move as one body."""
+    groups: dict[str, list[int]] = {}
+    for i, obstacle in enumerate(scene.obstacles):
+        if obstacle.group is not None:
+            groups.setdefault(obstacle.group, []).append(i)
+    for members in groups.values():
+        for other in members[1:]:
+            model.add_rows("obstacle_group", [(1.0, velocity[other]), (-1.0, velocity[members[0]])], 0.0, 0.0)

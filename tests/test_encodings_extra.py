@@ -282,7 +282,7 @@ def test_scip_reports_its_root_bound() -> None:
 
 
 def test_segment_transitions() -> None:
-    from modcore_plugins.encodings.segment import transitions
+    from modcore.encodings import transitions
 
     start, end, isolated = transitions(np.array([0, 1, 2, 5, 7, 8]))
     assert start.tolist() == [0, 1, 7] and end.tolist() == [1, 2, 8] and isolated.tolist() == [5]

@@ -105,7 +105,12 @@ def test_example_scenes_load_and_build(path: Path) -> None:
     scene = load_scene(path, known_models=ROBOT_MODELS)
     assert scene.horizon >= 2 and scene.obstacles
     built = Planner().build(scene)  # the model builds (no solve)
-    assert built.model.n_binaries == 4 * len(scene.obstacles) * scene.horizon
+    sides = sum(len(scene.separation_sides(o)[1]) for o in scene.obstacles)  # 4 for a square or rectangle
+    sides += sum(len(scene.contact_sides(a, b)[1]) for a, b in scene.contact_pairs())
+    if scene.continuous_safety:  # bigm's binaries and the segment-safe rows' beside them
+        assert built.model.n_binaries > sides * scene.horizon
+    else:
+        assert built.model.n_binaries == sides * scene.horizon
 
 
 # ---- every bad input of the spec, from a file --------------------------------------------

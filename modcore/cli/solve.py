@@ -43,6 +43,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        help="cost of a known solution: the model is cut to what can do as well (same optimum)")
     solve.add_argument("--polish", action="store_true", default=None,
                        help="re-solve the QP with the backend's binaries fixed (qpsolvers)")
+    solve.add_argument("--continuous-safety", action="store_const", const=True, default=None,
+                       help="keep every separation along each step's segment, not only at the steps (no corner "
+                            "cut); overrides the scene's continuous_safety")
+    solve.add_argument("--no-continuous-safety", dest="continuous_safety", action="store_const", const=False,
+                       help="separation at the steps only (the paper's model), whatever the scene says")
     solve.add_argument("--obstacle-model", metavar="NAME",
                        help="the obstacle dynamics plugin that moves every obstacle (default obstacle)")
     solve.add_argument("--config", help="config TOML naming backend, encoding, slicing and options")
@@ -73,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         objective_cap=args.objective_cap,
         obstacle_model=args.obstacle_model,
         max_model_size=args.max_model_size,
+        continuous_safety=args.continuous_safety,
     )
     scene = load_scene(args.scene)
     # every output checked before the solve starts; each written whole (temporary file, renamed) or to a fallback

@@ -32,6 +32,8 @@ class TightBigMEncoding(CollisionEncoding):
 
     name = "bigm-tight"
     description = "big-M with the smallest valid M per obstacle, step and side; never-close pairs dropped"
+    shapes = frozenset({"square", "rectangle", "polygon"})
+    contacts = True
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
         return add_tight_big_m(model, context, side_reach(model, context), "tight")

@@ -99,6 +99,7 @@ class HullEncoding(CollisionEncoding):
     """Per-side copies of robot and obstacle offsets with their perspective costs as cuts; bigm-tight elsewhere."""
 
     name = "hull"
+    shapes = frozenset({"square", "rectangle"})  # the four axis sides; its cost cuts are the robot's, not contacts'
     description = ("disjunctive hull per obstacle and step with perspective cost cuts (a crossing robot pays for "
                    "deviating or pushing); bigm-tight where the free path is clear")
     option_spec = {
@@ -116,6 +117,11 @@ class HullEncoding(CollisionEncoding):
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
         if context.n_obstacles == 0 or len(context.steps) == 0:
             return EncodingReport(0, 0, {"pairs": 0})
+        geometry = context.geometry
+        if geometry.n_pairs != context.n_obstacles or not geometry.axis_aligned:
+            raise ConfigError("encoding 'hull' takes squares and rectangles without obstacle_contacts; this scene has "
+                              f"{geometry.n_pairs - context.n_obstacles} contact pairs and "
+                              f"{geometry.n_sides} sides per pair (use bigm-tight)")
         costs = context.costs
         if costs is None or costs.displacement_weight is None:
             raise ConfigError("encoding 'hull' needs the objective's layout (CollisionContext.costs) with obstacles "
@@ -324,7 +330,8 @@ def _jump_blocked(context: CollisionContext) -> np.ndarray | None:
     if costs is None or costs.robot_step_bound is None or costs.obstacle_step_bound is None:
         return None
     reach_per_axis = costs.robot_step_bound[None, :] + costs.obstacle_step_bound
-    return reach_per_axis < 2.0 * context.separation[:, None] - TOLERANCE
+    offsets = context.geometry.offsets[: context.n_obstacles]  # (n, 4): c of right, left, above, below
+    return reach_per_axis < offsets[:, [0, 2]] + offsets[:, [1, 3]] - TOLERANCE
 
 
 PASSAGES = ((0, 1, 0, (2, 3)), (0, 0, 1, (2, 3)), (1, 3, 2, (0, 1)), (1, 2, 3, (0, 1)))

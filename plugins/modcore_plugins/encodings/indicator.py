@@ -42,9 +42,11 @@ class IndicatorEncoding(CollisionEncoding):
     name = "indicator"
     description = "indicator constraints z = 1 -> side holds, at least one side per pair; no big-M (needs a backend with indicators)"
     requires = frozenset({"binary", "indicator"})
+    shapes = frozenset({"square", "rectangle", "polygon"})
+    contacts = True
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
-        if context.n_obstacles == 0 or len(context.steps) == 0:
+        if context.n_pairs == 0 or len(context.steps) == 0:
             return EncodingReport(0, 0, {"pairs": 0})
         reach = side_reach(model, context)
         keep = reach.written  # (n, S, 4)

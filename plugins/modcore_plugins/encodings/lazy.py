@@ -93,6 +93,8 @@ class LazyEncoding(CollisionEncoding):
 
     name = "lazy"
     description = "a base encoding (bigm-tight or bigm) with its separation rows lazy: SCIP adds them where the solution collides"
+    shapes = frozenset({"square", "rectangle", "polygon"})  # the default base's; an instance takes its base's
+    contacts = True
     option_spec = {
         "base": Option(str, "bigm-tight", help="the encoding whose rows are written ('bigm-tight' or 'bigm')"),
         "base_options": Option(dict, {}, help="options of the base encoding, e.g. {big_m = 50} for 'bigm'"),
@@ -111,6 +113,9 @@ class LazyEncoding(CollisionEncoding):
             raise ConfigError(f"encoding 'lazy': option 'base' = {name!r}: {exc}") from None
         self.base: CollisionEncoding = cls(registry=self.registry, **dict(self.options["base_options"]))
         self.requires = self.base.requires
+        self.shapes = self.base.shapes
+        self.contacts = self.base.contacts
+        self.segment_safe = self.base.segment_safe
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
         eager_var = None

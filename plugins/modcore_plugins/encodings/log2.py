@@ -44,6 +44,7 @@ import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.encodings import add_side_rows, side_reach
+from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
 
@@ -97,10 +98,15 @@ class Log2Encoding(CollisionEncoding):
 
     name = "log2"
     description = "logarithmic form: a 2-bit code per obstacle and step selects the side that holds; tight M per row"
+    shapes = frozenset({"square", "rectangle"})  # codes of at most 4 sides: a polygon's sum has more
+    contacts = True
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
-        if context.n_obstacles == 0 or len(context.steps) == 0:
+        if context.n_pairs == 0 or len(context.steps) == 0:
             return EncodingReport(0, 0, {"pairs": 0})
+        if context.geometry.n_sides > 4:
+            raise ConfigError("encoding 'log2' codes at most 4 sides per pair; a polygon's pairs have "
+                              f"{context.geometry.n_sides} (use bigm-tight or indicator)")
         reach = side_reach(model, context)
         needs = reach.pair_needs_encoding  # (n, S)
         keep = reach.written  # (n, S, 4)

@@ -40,6 +40,11 @@ boxes ``s_j(k)`` ranges over ``[s_min(k), s_max(k)]``, and
 Steps that need separation (``context.steps``) but have no neighbouring
 step in it are separated pointwise, by the tight big-M rows of
 ``bigm-tight`` (:func:`modcore.encodings.add_tight_big_m`).
+
+The rows are the toolkit's :func:`modcore.encodings.add_segment_rows`, the
+same function the planner adds beside any other encoding's rows when a
+scene asks for ``continuous_safety``; rectangles, polygons (one side per
+edge of the Minkowski sum) and obstacle contacts are separated the same way.
 """
 
 from __future__ import annotations
@@ -47,24 +52,9 @@ from __future__ import annotations
 import numpy as np
 
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
-from modcore.encodings import add_one_side_rows, add_side_rows, add_tight_big_m, side_reach
+from modcore.encodings import add_segment_rows
 from modcore.model import MIQPModel
 from modcore.plugin import hookimpl
-
-
-def transitions(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The transitions ``k -> k+1`` with both ends in ``steps``, and the steps in none of them.
-
-    Returns
-    -------
-    tuple
-        Start steps ``k``, end steps ``k + 1`` and the isolated steps.
-    """
-    steps = np.unique(np.asarray(steps, dtype=np.int64))
-    consecutive = np.diff(steps) == 1
-    start, end = steps[:-1][consecutive], steps[1:][consecutive]
-    isolated = np.setdiff1d(steps, np.concatenate([start, end]))
-    return start, end, isolated
 
 
 class SegmentEncoding(CollisionEncoding):
@@ -73,32 +63,12 @@ class SegmentEncoding(CollisionEncoding):
     name = "segment"
     description = "segment-safe: one side holds at both ends of a step, so straight motion cuts no corner (stricter)"
     exact = False  # a stricter problem than the paper's: its optimum is >= bigm's
+    shapes = frozenset({"square", "rectangle", "polygon"})
+    contacts = True
+    segment_safe = True
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
-        if context.n_obstacles == 0 or len(context.steps) == 0:
-            return EncodingReport(0, 0, {"transitions": 0})
-        k_start, k_end, isolated = transitions(context.steps)
-        rows_before = model.n_rows
-        start, end = side_reach(model, context, k_start), side_reach(model, context, k_end)
-        joint = start.both(end)  # the side must hold at both ends
-        keep, count = joint.written, joint.written_count
-        with_binary = keep & (count[..., None] > 1)
-        xi = model.add_variables("segment_side", int(with_binary.sum()), binary=True)
-        binary_of = np.full(keep.shape, -1, dtype=np.int64)
-        binary_of[np.nonzero(with_binary)] = xi
-        for reach in (start, end):
-            write = np.nonzero(keep & ~reach.always)  # a side that always holds at this end needs no row there
-            binary, big_m = binary_of[write], reach.big_m[write]
-            add_side_rows(model, "segment_separation", context, reach.steps, write, binary, big_m)
-        add_one_side_rows(model, "segment_one_side", binary_of[np.nonzero(count > 1)])
-        binaries = int(xi.size)
-        details: dict[str, object] = {key.replace("pairs", "transitions"): v for key, v in joint.pair_counts().items()}
-        details["M_max"] = float(max(start.big_m[keep].max(), end.big_m[keep].max())) if keep.any() else 0.0
-        details["isolated_steps"] = int(len(isolated))
-        if len(isolated):
-            point = add_tight_big_m(model, context, side_reach(model, context, isolated), "segment_point")
-            binaries += point.binaries
-        return EncodingReport(binaries, model.n_rows - rows_before, details)
+        return add_segment_rows(model, context, "segment")
 
 
 @hookimpl
