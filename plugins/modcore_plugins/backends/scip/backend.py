@@ -134,7 +134,7 @@ class ScipBackend(Backend):
         for key, value in dict(self.options["parameters"]).items():
             try:
                 scip.setParam(key, value)
-            except (KeyError, LookupError, TypeError, ValueError) as exc:
+            except (KeyError, LookupError, TypeError, ValueError, OverflowError) as exc:
                 raise ConfigError(f"backend 'scip': parameter {key!r} = {value!r} refused by SCIP: {exc}") from None
 
     def _add_variables(self, scip: Any, model: MIQPModel) -> list[Any]:
