@@ -105,16 +105,26 @@ def check_output_path(
     if "\0" in text:
         raise OutputRefused(f"{flag} {text!r}: the path holds a NUL byte")
     path = Path(text)
-    if suffixes is not None:
+    for source in reading:
+        if source is not None and _same_file(path, Path(source)):
+            raise OutputRefused(f"{flag} {text}: is the input file {source} this command reads; "
+                                "writing it would overwrite it")
+    if suffixes is not None and not _exists(path):
         known = tuple(suffixes)
-        if not path.suffix and not _is_folder(path):
+        if not path.suffix:
             path = path.with_name(path.name + known[0])
-        elif path.suffix.lower() not in known and not _is_folder(path):
+            for source in reading:
+                if source is not None and _same_file(path, Path(source)):
+                    raise OutputRefused(f"{flag} {path}: is the input file {source} this command reads")
+        elif path.suffix.lower() not in known:
             raise OutputRefused(f"{flag} {text}: unknown suffix {path.suffix!r}; use one of {', '.join(known)}")
     try:
         info = os.stat(path)
     except FileNotFoundError:
         info = None
+    except NotADirectoryError:
+        blocking = next((p for p in path.parents if _exists(p) and not _is_folder(p)), path.parent)
+        raise OutputRefused(f"{flag} {text}: {blocking} is a file, not a folder") from None
     except OSError as exc:
         raise OutputRefused(f"{flag} {text}: cannot be read as a path ({exc.strerror or exc})") from None
     if info is not None:
@@ -124,10 +134,8 @@ def check_output_path(
             raise OutputRefused(f"{flag} {text}: is not a regular file (a device, pipe or socket)")
         if not info.st_mode & 0o222:
             raise OutputRefused(f"{flag} {text}: is read-only")
-    for source in reading:
-        if source is not None and _same_file(path, Path(source)):
-            raise OutputRefused(f"{flag} {text}: is the input file {source} this command reads; "
-                                "writing it would overwrite it")
+        if suffixes is not None and path.suffix.lower() not in tuple(suffixes):
+            raise OutputRefused(f"{flag} {text}: unknown suffix {path.suffix!r}; use one of {', '.join(suffixes)}")
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputRefused(f"{flag} {text}: folder {folder} does not exist")
@@ -139,6 +147,15 @@ def check_output_path(
 def _is_folder(path: Path) -> bool:
     try:
         return path.is_dir()
+    except OSError:
+        return False
+
+
+def _exists(path: Path) -> bool:
+    """True for anything at ``path`` (a file, folder, device, pipe or dangling link)."""
+    try:
+        os.lstat(path)
+        return True
     except OSError:
         return False
 

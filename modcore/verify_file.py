@@ -167,7 +167,7 @@ def check_result_form(data: Any, source: str = "<result>") -> None:
     if "status" not in data:
         raise ResultError(f"{source}: status: missing required key")
     status = data["status"]
-    if status not in {s.value for s in Status}:
+    if not isinstance(status, str) or status not in {s.value for s in Status}:
         raise ResultError(f"{source}: status: must be one of {', '.join(s.value for s in Status)}, "
                           f"got {str(status)[:40]!r}")
     if status in ("infeasible", "no_solution", "error"):

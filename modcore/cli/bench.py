@@ -134,6 +134,9 @@ def _check_store(store: str, reading: tuple[str | None, ...]) -> None:
     import stat
 
     path = Path(store)
+    for source in reading:
+        if source is not None and Path(source).exists() and path.exists() and os.path.samefile(source, path):
+            raise ModcoreError(f"--store {store}: is the input file {source}")
     if path.exists():
         info = path.stat()
         if stat.S_ISDIR(info.st_mode):
@@ -146,9 +149,6 @@ def _check_store(store: str, reading: tuple[str | None, ...]) -> None:
             raise ModcoreError(f"--store {store}: exists and is not an SQLite file; give a new name or a bench store")
         if not info.st_mode & 0o222 or not os.access(path, os.W_OK):
             raise ModcoreError(f"--store {store}: is read-only")
-    for source in reading:
-        if source is not None and Path(source).exists() and path.exists() and os.path.samefile(source, path):
-            raise ModcoreError(f"--store {store}: is the input file {source}")
     _check_folder(path.parent if str(path.parent) else Path("."), "--store")
 
 
