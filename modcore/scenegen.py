@@ -195,11 +195,23 @@ def letters_scene(
     name: str | None = None,
     weights: Weights = Weights(),
     start_x: float = 1.0,
+    strokes: str = "squares",
 ) -> Scene:
     """``text`` drawn with squares ``pitch`` apart, centred in a ``width`` x ``height`` workspace.
 
     The robot crosses from ``(start_x, height / 2)`` to ``(width - start_x, height / 2)``.
+    ``strokes`` says how the pixels become obstacles: ``"squares"`` (one
+    square each, the paper's), ``"rectangles"`` (each stroke of
+    :func:`glyph_strokes` one rectangle covering its squares, gaps between
+    them included, weighing its number of squares) or ``"groups"`` (the
+    squares, each stroke one rigid ``group``: with ``pitch - 2 radius`` below
+    the robot's width the robot meets the same obstacle as with rectangles).
     """
+    if strokes not in ("squares", "rectangles", "groups"):
+        raise ValueError(f"strokes must be squares, rectangles or groups, got {strokes!r}")
+    if strokes != "squares":
+        return _stroke_scene(text, pitch, radius, width, height, horizon, tau, s_max, robot, font, name, weights,
+                             start_x, strokes)
     pixels = glyph_pixels(text, font)
     if not pixels:
         raise ValueError("text has no pixels")
@@ -219,6 +231,75 @@ def letters_scene(
         tau=tau,
         robot=_robot(robot, start, goal, {"x": (0.0, width), "y": (0.0, height)}),
         obstacles=_obstacles(centres, radius, s_max),
+        weights=weights,
+    )
+
+
+def glyph_strokes(text: str, font: dict[str, tuple[str, ...]] = FONT_5X6,
+                  spacing: int = 1) -> list[tuple[int, int, int, int]]:
+    """The pixels of ``text`` as few rectangles ``(column0, row0, column1, row1)`` (inclusive), letter by letter.
+
+    Greedy and deterministic: the largest all-pixel rectangle left (ties: the
+    lowest row, then the leftmost column, then the wider) is taken until every
+    pixel is covered once; ``ROBOT`` in :data:`FONT_5X6` gives 25 strokes.
+    """
+    strokes: list[tuple[int, int, int, int]] = []
+    column = 0
+    for char in text.upper():
+        if char == " ":
+            column += 5 + spacing
+            continue
+        letter = set(glyph_pixels(char, font))
+        while letter:
+            best = None
+            for (c0, r0) in letter:
+                for c1 in range(c0, c0 + 6):
+                    for r1 in range(r0, r0 + 7):
+                        cells = {(c, r) for c in range(c0, c1 + 1) for r in range(r0, r1 + 1)}
+                        if not cells <= letter:
+                            continue
+                        key = (len(cells), -r0, -c0, c1 - c0)
+                        if best is None or key > best[0]:
+                            best = (key, (c0, r0, c1, r1), cells)
+            assert best is not None
+            c0, r0, c1, r1 = best[1]
+            strokes.append((c0 + column, r0, c1 + column, r1))
+            letter -= best[2]
+        column += max(len(r) for r in font[char]) + spacing
+    return strokes
+
+
+def _stroke_scene(text: str, pitch: float, radius: float, width: float, height: float, horizon: int, tau: float,
+                  s_max: float, robot: RobotSetup, font: dict[str, tuple[str, ...]], name: str | None,
+                  weights: Weights, start_x: float, strokes: str) -> Scene:
+    """:func:`letters_scene` with each stroke one rectangle, or its squares one rigid group."""
+    pixels = glyph_pixels(text, font)
+    cols = np.array([p[0] for p in pixels], float)
+    rows = np.array([p[1] for p in pixels], float)
+    x_mid, y_mid = (cols.max() + cols.min()) / 2, (rows.max() + rows.min()) / 2
+
+    def place(c: float, r: float) -> tuple[float, float]:
+        return (round(float(width / 2 + (c - x_mid) * pitch), 4), round(float(height / 2 + (r - y_mid) * pitch), 4))
+
+    obstacles = []
+    for index, (c0, r0, c1, r1) in enumerate(glyph_strokes(text, font)):
+        if strokes == "rectangles":
+            half = (round((c1 - c0) * pitch / 2 + radius, 4), round((r1 - r0) * pitch / 2 + radius, 4))
+            obstacles.append(ObstacleSpec(f"S{index:02d}", place((c0 + c1) / 2, (r0 + r1) / 2), None, s_max,
+                                          s_bounds=dict(TRANSLATION_ONLY), half_extents=half,
+                                          weight=float((c1 - c0 + 1) * (r1 - r0 + 1))))
+        else:
+            for c in range(c0, c1 + 1):
+                for r in range(r0, r1 + 1):
+                    obstacles.append(ObstacleSpec(f"S{index:02d}_{c - c0}{r - r0}", place(c, r), radius, s_max,
+                                                  s_bounds=dict(TRANSLATION_ONLY), group=f"S{index:02d}"))
+    start, goal = (start_x, height / 2), (width - start_x, height / 2)
+    return Scene(
+        name=name or f"{text.lower()}_{strokes}",
+        horizon=horizon,
+        tau=tau,
+        robot=_robot(robot, start, goal, {"x": (0.0, width), "y": (0.0, height)}),
+        obstacles=tuple(obstacles),
         weights=weights,
     )
 
@@ -244,7 +325,8 @@ def _box(box: dict[str, tuple[float, float]]) -> str:
 def scene_to_toml(scene: Scene, comment: str = "") -> str:
     """The scene as TOML text in the spec's format, ``comment`` lines first (each prefixed ``# ``)."""
     lines = [f"# {line}".rstrip() for line in comment.strip("\n").splitlines()] if comment else []
-    lines += [f"name = {scene.name!r}".replace("'", '"'), f"horizon = {scene.horizon}", f"tau = {_fmt(scene.tau)}", ""]
+    lines += [f"name = {scene.name!r}".replace("'", '"'), f"horizon = {scene.horizon}", f"tau = {_fmt(scene.tau)}"]
+    lines += [f"{key} = true" for key in ("obstacle_contacts", "continuous_safety") if getattr(scene, key)] + [""]
     w = scene.weights
     lines += ["[weights]", f"alpha_r = {_fmt(w.alpha_r)}", f"alpha_o = {_fmt(w.alpha_o)}",
               f"alpha_re = {_fmt(w.alpha_re)}", ""]
@@ -256,8 +338,16 @@ def scene_to_toml(scene: Scene, comment: str = "") -> str:
     if r.bounds:
         lines += ["", "[robot.bounds]"] + [f"{axis} = {_pair(iv)}" for axis, iv in r.bounds.items()]
     for o in scene.obstacles:
-        lines += ["", "[[obstacles]]", f'name = "{o.name}"', f"position = {_pair(o.position)}",
-                  f"radius = {_fmt(o.radius)}", f"s_max = {_fmt(o.s_max)}"]
+        lines += ["", "[[obstacles]]", f'name = "{o.name}"', f"position = {_pair(o.position)}"]
+        if o.vertices is not None:
+            lines.append("vertices = [" + ", ".join(_pair(v) for v in o.vertices) + "]")
+        elif o.half_extents is not None:
+            lines.append(f"half_extents = {_pair(o.half_extents)}")
+        else:
+            lines.append(f"radius = {_fmt(o.radius)}")
+        lines.append(f"s_max = {_fmt(o.s_max)}")
+        if o.group is not None:
+            lines.append(f'group = "{o.group}"')
         if o.s_bounds:
             lines.append(f"s_bounds = {_box(dict(o.s_bounds))}")
         if o.bounds:

@@ -167,6 +167,10 @@ def verify(
         pos = robot[:, list(dynamics.position_indices)]
         separation = np.array([scene.separation(o) for o in scene.obstacles])
         clearance = _square_clearance(pos[None, :, :], obstacles[:, :, :2], separation[:, None])
+        for index, obstacle in enumerate(scene.obstacles):  # a rectangle or polygon: its own sides, not its box
+            if obstacle.shape != "square":
+                normals, offsets = scene.separation_sides(obstacle)
+                clearance[index] = np.max((pos - obstacles[index, :, :2]) @ np.asarray(normals).T - offsets, axis=1)
         i, k = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
         report.separation_violation = max(0.0, -float(clearance[i, k]))
         report.worst_separation = {

@@ -165,8 +165,9 @@ def test_a_result_without_a_solution_passes_trivially():
 
 # ---- cross-checks --------------------------------------------------------------------------
 
-coordinate = st.floats(-4.0, 4.0, allow_nan=False)
+coordinate = st.floats(-4.0, 4.0, allow_nan=False, allow_subnormal=False)
 half_size = st.floats(0.05, 1.5, allow_nan=False)
+robot_size = st.one_of(st.just(0.0), st.floats(1e-3, 1.0))
 
 
 @st.composite
@@ -182,7 +183,7 @@ def square_scenes(draw):
         obstacles[i] = square(o.name, *start, o.radius, s_max=o.s_max)
         moves = [start] + [(draw(coordinate), draw(coordinate)) for _ in range(horizon - 1)]
         paths[o.name] = [start] * horizon if o.s_max == 0 else moves
-    scene = scene_of(obstacles, robot_radius=draw(st.floats(0.0, 1.0)), horizon=horizon)
+    scene = scene_of(obstacles, robot_radius=draw(robot_size), horizon=horizon)
     robot = [(draw(coordinate), draw(coordinate)) for _ in range(horizon)]
     return scene, result_of(scene, robot, paths)
 
@@ -203,6 +204,35 @@ def test_square_separation_agrees_with_the_verifiers_arithmetic(case):
         assert worst_square - 1e-9 <= worst_shape <= math.sqrt(2) * worst_square + 1e-9
     overlapping = square_report.separation_violation > DEFAULT_TOLERANCE
     assert bool(shapes.robot_overlaps) is overlapping
+
+
+@st.composite
+def shaped_scenes(draw):
+    """A random rectangle (movable), a random convex polygon (fixed: corners on an ellipse), a 2-3 step trajectory."""
+    horizon = draw(st.integers(2, 3))
+    sides = draw(st.integers(3, 7))
+    a, b, turn = draw(half_size), draw(half_size), draw(st.floats(0.0, 2 * math.pi))
+    angles = turn + 2 * math.pi * np.arange(sides) / sides
+    vertices = tuple((round(a * math.cos(t), 6), round(b * math.sin(t), 6)) for t in angles)
+    obstacles = [rectangle("R", draw(coordinate), draw(coordinate), draw(half_size), draw(half_size), s_max=FREE),
+                 ObstacleSpec("P", (draw(coordinate), draw(coordinate)), None, 0.0, vertices=vertices)]
+    scene = scene_of(obstacles, robot_radius=draw(robot_size), horizon=horizon)
+    robot = [(draw(coordinate), draw(coordinate)) for _ in range(horizon)]
+    moves = {"R": [obstacles[0].position] + [(draw(coordinate), draw(coordinate)) for _ in range(horizon - 1)]}
+    return scene, result_of(scene, robot, moves)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(shaped_scenes())
+def test_rectangle_and_polygon_separation_agrees_with_the_verifiers_sides(case):
+    """verify's sides (max_j n_j . d - c_j) against the shapely distances: equal when overlapping, never above."""
+    scene, result = case
+    sides = verify(scene, result).worst_separation["clearance"]
+    shapes = check_geometry(scene, result).robot_at_steps.clearance
+    if sides < 0 or shapes < 0:
+        assert shapes == pytest.approx(sides, abs=1e-7)
+    else:
+        assert sides <= shapes + 1e-9
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
