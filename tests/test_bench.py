@@ -50,7 +50,8 @@ s_max = 1.0
 """
 """Two obstacles in a corridor too narrow to pass them: both must move; SCIP proves it in well under a second."""
 
-TIME_LIMIT = 5.0
+TIME_LIMIT = 20.0
+"""Generous (idle, the solves end in under a second): loaded, the m = 1 solve got 1.3 s of CPU in 5 s of wall."""
 
 
 @pytest.fixture
@@ -279,6 +280,31 @@ def test_run_cells_returns_each_cells_latest_row_in_order(tmp_path: Path, tiny_f
     again = runner.run_cells(cells, tmp_path / "s.sqlite", progress=None)  # finished: not run again
     assert [r["id"] for r in again] == [r["id"] for r in rows]
     assert len(runner.run_cells(cells, None, progress=None)) == 2  # a temporary store
+
+
+def test_bench_cli_selects_named_configs_and_compares_them(tmp_path: Path, tiny_file: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    record = json.dumps({"event": "record", "record": {
+        "status": "optimal", "objective": 2.0, "mip_gap": 0.0, "solve_seconds": 1.5, "root_bound": 1.25,
+        "incumbents": [[0.5, 3.0], [1.0, 2.0]], "first_incumbent_seconds": 0.5, "first_incumbent_objective": 3.0,
+        "verified": True}})
+    monkeypatch.setattr(runner, "CHILD_COMMAND", fake_child(tmp_path, f"cat > /dev/null; echo '{record}'"))
+    (tmp_path / "m.toml").write_text(
+        'scenes = ["tiny.toml"]\ntime_limit = 5\n[[configs]]\nname = "plain"\n[[configs]]\nname = "tight"\n'
+        'encoding = "bigm-tight"\n[[configs]]\nname = "sliced"\nslices = 2\n[[configs]]\nname = "unused"\n'
+        'encoding = "hull"\n')
+    argv = ["bench", str(tmp_path / "m.toml"), "--store", str(tmp_path / "s.sqlite"), "--configs", "plain,tight,sliced"]
+    code, out, err = run_cli(argv + ["--compare", "plain"])
+    assert code == 0, err
+    assert "[3/3] done" in err and "unused" not in err
+    assert "| config | status | wall s | J | root bd |" in out and "vs plain" in out
+    assert "| tight | optimal | 1.5 | 2 | 1.25 |" in out and "1.00x" in out  # same wall: speed-up 1
+    assert "best uniform (m) |" in out and "2 (sliced)" in out  # the sliced configuration is a baseline
+    assert "All proven objectives agree with plain" in out
+    code, out, err = run_cli(argv + ["--compare", "nope"])
+    assert code == 2 and "--compare nope: not a configuration of the matrix; known: plain, tight, sliced" in err
+    code, out, err = run_cli(argv[:-1] + ["plain,nope"])
+    assert code == 2 and "unknown configuration(s) nope" in err
 
 
 def test_the_sweep_goes_on_after_crashes_and_retries_them(tmp_path: Path, tiny_file: Path,

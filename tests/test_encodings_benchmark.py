@@ -9,6 +9,7 @@ from types import ModuleType
 
 import pytest
 
+from modcore.bench import compare
 from modcore.bench.matrix import load_matrix, with_overrides
 from modcore.scenegen import scene_to_toml
 from modcore.testing.references import one_obstacle
@@ -40,12 +41,11 @@ def test_every_configuration_of_the_matrix_is_a_valid_solve_config() -> None:
 
 
 def test_incumbent_trace_shifts_the_exact_phase_after_the_warm_start() -> None:
-    bench = _script()
     run = {"warm_start": {"seconds": 2.0, "objective": 10.0}, "incumbents": [[0.1, 10.0], [1.0, 8.0]],
            "objective": 8.0, "wall": 5.0}
-    assert bench.incumbent_trace(run) == [(2.0, 10.0), (3.0, 8.0)]
-    assert bench.incumbent_at(bench.incumbent_trace(run), 2.5) == 10.0
-    assert bench.incumbent_at(bench.incumbent_trace({"objective": 3.0, "wall": 4.0}), 1.0) is None
+    assert compare.incumbent_trace(run) == [(2.0, 10.0), (3.0, 8.0)]
+    assert compare.incumbent_at(compare.incumbent_trace(run), 2.5) == 10.0
+    assert compare.incumbent_at(compare.incumbent_trace({"objective": 3.0, "wall": 4.0}), 1.0) is None
 
 
 @pytest.mark.solver
@@ -56,7 +56,7 @@ def test_two_configurations_on_a_tiny_scene(tmp_path: Path) -> None:
     scene.write_text(scene_to_toml(problem.scene), encoding="utf-8")
     matrix = with_overrides(load_matrix(bench.MATRIX), scenes=(str(scene),), time_limit=10.0)
     data = bench.run_benchmark(matrix.select_configs(["bigm", "bigm-tight", "uniform-m2"]))
-    rows = {row["config"]: row for row in bench.scene_rows(data["results"][0])}
+    rows = {row["config"]: row for row in compare.scene_rows(data["results"][0])}
     assert set(rows) == {"bigm", "bigm-tight"}
     assert all(row["optimal"] for row in rows.values())
     assert rows["bigm"]["objective"] == pytest.approx(problem.objective, rel=1e-4)

@@ -5,7 +5,12 @@
   or a Dask cluster, with timeouts and progress;
 * :mod:`~modcore.bench.store` -- the SQLite store (append-only) and CSV export;
 * :mod:`~modcore.bench.report` -- the Table 1 layout;
-* :mod:`~modcore.bench.figures` -- the Figs. 5/6 grid and the trade-off chart.
+* :mod:`~modcore.bench.figures` -- the Figs. 5/6 grid and the trade-off chart;
+* :mod:`~modcore.bench.compare` -- named configurations against a reference
+  (``--compare``; the tables of ``benchmarks/encodings.py``).
+
+The scripts under ``benchmarks/`` are front-ends of the same runner
+(:func:`~modcore.bench.runner.run_cells`): none starts a process of its own.
 
 Nothing here imports a solver: runs go through :class:`modcore.Planner` in
 their own process.

@@ -41,6 +41,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     bench.add_argument("--report-only", action="store_true", help="run nothing; report what the store holds")
     bench.add_argument("--details", action="store_true", help="also list every run (moved obstacles, displacement)")
     bench.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    bench.add_argument("--configs", help="only these named configurations of the matrix (comma-separated)")
+    bench.add_argument("--compare", metavar="CONFIG", help="also print the configurations side by side against "
+                       "this one: speed-up, gap closed, agreement, anytime (Markdown)")
     bench.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -48,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     """Run a matrix (skipping finished cells), store every run, print Table 1; 1 if a run failed."""
     from modcore.bench.matrix import Matrix, load_matrix, parse_list, with_overrides
     from modcore.bench.report import format_details, format_table, select_rows
-    from modcore.bench.runner import pending_cells, run_matrix
+    from modcore.bench.runner import latest_rows, pending_cells, run_matrix
     from modcore.bench.store import Store
 
     if args.matrix is None and not args.scenes and not args.report_only:
@@ -80,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
         failed = 0
         if matrix is not None:
             matrix = with_overrides(matrix, **overrides)
+            if args.configs:
+                matrix = matrix.select_configs(parse_list(args.configs))
+            if args.compare and matrix.configs and args.compare not in {c["name"] for c in matrix.configs}:
+                raise ModcoreError(f"--compare {args.compare}: not a configuration of the matrix; known: "
+                                   + ", ".join(c["name"] for c in matrix.configs))
             cells = matrix.cells()
             keys = {c.key for c in cells}
             if not args.report_only:
@@ -99,6 +107,9 @@ def run(args: argparse.Namespace) -> int:
         if args.details:
             print()
             print(format_details(rows, all_rows, markdown=args.markdown))
+        if args.compare:
+            print()
+            print(_comparison(latest_rows(all_rows, cells) if matrix is not None else rows, args.compare))
         print(f"\n{len(rows)} run(s) reported from {args.store}")
         if csv_path is not None:
             counts: list[int] = []
@@ -110,6 +121,18 @@ def run(args: argparse.Namespace) -> int:
             for path in write_figures(rows, args.figures, all_rows):
                 print(f"figure written to {path}")
     return EXIT_NO_SOLUTION if failed else EXIT_SOLVED
+
+
+def _comparison(rows: list[dict], reference: str) -> str:
+    """The runs' configurations side by side against ``reference`` (modcore/bench/compare.py), as Markdown."""
+    from modcore.bench.compare import comparison_data, markdown
+
+    data = comparison_data(rows, reference, title="Configurations against " + reference)
+    names = {name for record in data["results"] for name in record["runs"]}
+    if reference not in names:
+        raise ModcoreError(f"--compare {reference}: no exact configuration of that name among the runs; "
+                           f"known: {', '.join(sorted(names)) or 'none'}")
+    return markdown(data)
 
 
 def _values(text: str | None, kind: type, flag: str):  # type: ignore[no-untyped-def]
