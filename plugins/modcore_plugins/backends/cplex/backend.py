@@ -202,10 +202,11 @@ class CplexBackend(Backend):
         for r in np.flatnonzero(indicator >= 0):
             row, on_zero = _row(a, r), int(value[r] == 0)
             if not row[0]:  # a constant row: it always holds, or it forbids its binary's value
-                if lower[r] > 0 or upper[r] < 0:
-                    bound = 1.0 if on_zero else 0.0
-                    problem.variables.set_lower_bounds(int(indicator[r]), bound) if on_zero else \
-                        problem.variables.set_upper_bounds(int(indicator[r]), bound)
+                if lower[r] > 0 or upper[r] < 0:  # the binary may not take the value that switches it on
+                    if on_zero:
+                        problem.variables.set_lower_bounds(int(indicator[r]), 1.0)
+                    else:
+                        problem.variables.set_upper_bounds(int(indicator[r]), 0.0)
                 continue
             batch += [(row, sense, side, int(indicator[r]), on_zero) for sense, side in _one_sided(lower[r], upper[r])]
         if batch:
