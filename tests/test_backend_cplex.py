@@ -172,3 +172,25 @@ def test_t20_fig2_optimum_equals_the_hand_transcription(tmp_path: Path) -> None:
     dynamics = default_registry().get("dynamics", scene.robot.model)()
     assert verify(scene, result, dynamics).ok
     assert result.moved_obstacles() == ["C"]
+
+
+@pytest.mark.solver
+def test_indicator_rows_ranged_constant_and_of_both_values_agree_with_scip() -> None:
+    """``z0 = 1 -> 0 >= 1`` forbids z0 = 1, ``z1 = 0 -> 0 >= 1`` forbids z1 = 0, ``z1 = 1 -> 0.5 <= x <= 0.75``:
+    min x^2 - z0 + z1 is 1.25 at (0, 1, 0.5) (by hand)."""
+    from modcore.model import MIQPModel
+
+    model = MIQPModel("indicator_cases")
+    z = model.add_variables("z", 2, binary=True)
+    x = model.add_variables("x", 1, -1.0, 1.0)
+    model.add_rows("forbid_one", [(0.0, x)], lower=1.0, indicator=(z[0:1], 1.0))
+    model.add_rows("forbid_zero", [(0.0, x)], lower=1.0, indicator=(z[1:2], 0.0))
+    model.add_rows("ranged", [(1.0, x)], lower=0.5, upper=0.75, indicator=(z[1:2], 1.0))
+    model.add_linear(z, np.array([-1.0, 1.0]))
+    model.add_squares(x, 1.0)
+    outcome = backend().solve(model, SolveOptions(time_limit=10))
+    assert outcome.status is Status.OPTIMAL and outcome.objective == pytest.approx(1.25, abs=1e-9)
+    np.testing.assert_allclose(outcome.x, [0.0, 1.0, 0.5], atol=1e-9)
+    if "scip" in default_registry().names("backend", available_only=True):
+        scip = default_registry().get("backend", "scip")().solve(model, SolveOptions(time_limit=10))
+        assert scip.objective == pytest.approx(outcome.objective, abs=1e-6)
