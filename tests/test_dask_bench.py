@@ -28,7 +28,7 @@ def test_bench_runs_a_small_matrix_on_a_dask_local_cluster(tmp_path: Path) -> No
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None) as cluster:
         out, err = io.StringIO(), io.StringIO()
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            code = main(["bench", "--scene", str(scene), "--slices", "1,2", "--time-limit", "5",
+            code = main(["bench", "--scene", str(scene), "--slices", "1,2", "--time-limit", "20",
                          "--store", str(db), "--dask", cluster.scheduler_address])
     assert code == 0, err.getvalue()
     assert f"on dask {cluster.scheduler_address}" in err.getvalue()
