@@ -22,7 +22,9 @@ failed :class:`~modcore.verify.Verification` (exit 1):
    the caller's, else 0, plus :data:`OPTIMAL_GAP_SLACK`) is not optimal, and
    a ``best_bound`` above the objective is not a bound;
 7. the solution itself, by :func:`modcore.verify.verify` (start, dynamics,
-   bounds, separation, the costs recomputed and compared).
+   bounds, separation, the costs recomputed and compared to
+   :data:`FILE_COST_TOLERANCE`: the writer recomputes them from the same
+   arrays, so a file's costs agree with the arrays to round-off).
 
 Public API
 ----------
@@ -46,10 +48,13 @@ from modcore.scene import Scene
 from modcore.status import Status
 from modcore.verify import DEFAULT_TOLERANCE, Verification, reference_dynamics, verify
 
-__all__ = ["OPTIMAL_GAP_SLACK", "check_result_form", "verify_data", "verify_file"]
+__all__ = ["FILE_COST_TOLERANCE", "OPTIMAL_GAP_SLACK", "check_result_form", "verify_data", "verify_file"]
 
 OPTIMAL_GAP_SLACK = 1e-4
 """How far above the requested gap an ``optimal`` result's gap may be (a solver's own optimality tolerance)."""
+
+FILE_COST_TOLERANCE = 1e-9
+"""Relative slack on a file's costs: the writer recomputes them from the same arrays, so they agree to round-off."""
 
 SOLUTION_KEYS = ("robot", "controls", "obstacles", "displacements")
 """The keys that hold a solution: present exactly when the status is optimal or feasible."""
@@ -141,7 +146,7 @@ def verify_data(
         robot=np.asarray(data["robot"], float), controls=np.asarray(data["controls"], float),
         obstacles={name: np.asarray(data["obstacles"][name], float) for name in scene.obstacle_names},
     )
-    return verify(scene, result, dynamics, tolerance=tolerance)
+    return verify(scene, result, dynamics, tolerance=tolerance, cost_tolerance=FILE_COST_TOLERANCE)
 
 
 def check_result_form(data: Any, source: str = "<result>") -> None:
