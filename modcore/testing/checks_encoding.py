@@ -17,7 +17,10 @@ whether its own variables can complete them: every separated one must be
 kept (exact encodings), every overlapping one refused -- this sees an M too
 small or a side dropped where no optimum goes.  The model checks build
 without solving: counts, finiteness, and that ``encode()`` keeps no state
-between calls.
+between calls.  The shape and contact references (a rectangle, a polygon,
+obstacle contacts with a rigid group) are solved by an encoding that
+declares it takes them, and must be refused cleanly by one that does not;
+the continuous-safety reference by every encoding.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from modcore.backend import SolveOptions, Status
-from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
+from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport, scene_refusal
 from modcore.formulation import BuiltModel, build_model
 from modcore.verify import verify
 from modcore.warm_start import fix_known_variables, warm_start_vector
@@ -44,9 +47,12 @@ from modcore.testing.harness import (
 )
 from modcore.result import Result
 from modcore.testing.references import (
+    CONTACT_PROBLEMS,
+    CONTINUOUS_PROBLEMS,
     ENCODING_PROBLEMS,
     ONE_OBSTACLE_PROBLEMS,
     RANDOM_SEEDS,
+    SHAPE_PROBLEMS,
     random_scene,
     reference_problem,
 )
@@ -97,6 +103,9 @@ def encoding_checks(subject: Subject) -> list[Check]:
         checks.append(make_check(check_keeps_separated_points, "encoding"))
     else:
         checks.append(make_check(check_never_below_optimum, "encoding"))
+    checks += [make_check(check_shape_reference, "encoding", name, problem=name) for name in SHAPE_PROBLEMS]
+    checks += [make_check(check_contact_reference, "encoding", name, problem=name) for name in CONTACT_PROBLEMS]
+    checks += [make_check(check_continuous_safety, "encoding", name, problem=name) for name in CONTINUOUS_PROBLEMS]
     return checks + [
         make_check(check_refuses_overlapping_points, "encoding"),
         make_check(check_reports_counts, "encoding"),
@@ -277,6 +286,100 @@ def check_never_below_optimum(subject: Subject) -> str:
     assert not failures, "; ".join(failures)
     assert notes, "no case was compared"
     return f"{len(notes)} cases; stricter than the square separation by: " + ", ".join(notes)
+
+
+def _takes_or_refuses(subject: Subject, problem: str, what: str) -> str:
+    """The optimum of a shape or contact reference if the encoding declares it takes it, else its clean refusal.
+
+    An encoding that takes the scene (its ``shapes`` and ``contacts``) must
+    reach the enumeration's optimum (exact) or never go below it
+    (``exact = False``), separated; one that does not must be refused by the
+    planner's test (:func:`modcore.encoding.scene_refusal`) with one line
+    naming the obstacle and its shape, or the key.
+    """
+    (case,) = _cases([problem])
+    encoding = subject.make()
+    refusal = scene_refusal(encoding, case.scene, capable=[])
+    if refusal is not None:
+        shapes = {o.shape for o in case.scene.obstacles} - set(encoding.shapes)
+        named = [o.name for o in case.scene.obstacles if o.shape in shapes]
+        assert "\n" not in refusal and (any(f"{n!r}" in refusal for n in named) or "obstacle_contacts" in refusal), (
+            f"{case.name}: the refusal must be one line naming the obstacle and its shape (or obstacle_contacts), "
+            f"got {refusal!r}")
+        return f"declares it cannot take {what} (shapes {sorted(encoding.shapes)}, contacts {encoding.contacts}): " \
+               f"refused with {refusal!r}"
+    solve = _solve(subject, case.scene, case.name)
+    overlap = _contact_overlap(case.scene, solve)
+    assert not overlap, (f"{case.name}: {overlap} (J = {solve.result.objective}, J* = {case.objective:.10g}) -- the "
+                         "encoding declares contacts, so every pair of context.geometry beyond the robot's must be "
+                         "separated too")
+    if is_exact(subject):
+        failure = _exactness_failure(case, solve)
+        assert failure is None, (f"{failure} -- the encoding declares shapes {sorted(encoding.shapes)} and contacts "
+                                 f"{encoding.contacts}, so it must separate {what} exactly (one side per edge of "
+                                 "context.geometry, each with its own c_j; every pair of context.geometry)")
+    else:
+        J = solve.result.objective
+        assert solve.outcome.status.has_solution and J is not None and J >= case.objective * (
+            1 - EXACTNESS_TOLERANCE) and not _overlap_text(solve), (
+            f"{case.name}: expected a separated solution with J >= J* = {case.objective:.10g} (a stricter "
+            f"encoding), got {solve.describe()} {_overlap_text(solve)}")
+    J = solve.result.objective
+    return f"J = {J:.10g}, J* = {case.objective:.10g} (rel. {relative_error(J, case.objective):.0e})"  # type: ignore[arg-type]
+
+
+def _contact_overlap(scene: Scene, solve: Solve) -> str:
+    """The worst obstacle-obstacle overlap of a solution (the enumeration's own half-planes), or ''."""
+    from modcore.testing.enumeration import SEPARATION_TOLERANCE, separation_pairs
+
+    if not scene.obstacle_contacts or solve.result.obstacles is None:
+        return ""
+    positions = np.array([np.asarray(solve.result.obstacles[o.name])[:, :2] for o in scene.obstacles])
+    worst, where = 0.0, ""
+    for pair in separation_pairs(scene):
+        if pair.first < 0:
+            continue
+        d = positions[pair.first] - positions[pair.second]
+        depth = (pair.offsets[None, :] - d @ pair.normals.T).min(axis=1)  # (T,): > 0 inside
+        k = int(np.argmax(depth))
+        if depth[k] > max(worst, 10 * SEPARATION_TOLERANCE):
+            worst = float(depth[k])
+            where = (f"obstacles {scene.obstacles[pair.first].name!r} and {scene.obstacles[pair.second].name!r} "
+                     f"overlap at step {k + 1} by {worst:.3g} m")
+    return where
+
+
+def check_shape_reference(subject: Subject, problem: str) -> str:
+    """On a rectangle or polygon reference: the enumeration's optimum if it declares the shape, else a clean refusal."""
+    shapes = sorted({o.shape for o in reference_problem(problem).scene.obstacles} - {"square"})
+    return _takes_or_refuses(subject, problem, f"a {' and a '.join(shapes)}")
+
+
+def check_contact_reference(subject: Subject, problem: str) -> str:
+    """On an ``obstacle_contacts`` reference: the optimum if it declares contacts (and the shapes), else a clean refusal."""
+    return _takes_or_refuses(subject, problem, "obstacle contacts")
+
+
+def check_continuous_safety(subject: Subject, problem: str) -> str:
+    """With ``continuous_safety`` every encoding (its rows and the segment-safe ones beside them) reaches the optimum.
+
+    The planner adds :func:`modcore.encodings.add_segment_rows` beside the
+    encoding's own rows unless it declares ``segment_safe``; either way the
+    optimum is the enumeration's with a side per transition, and the
+    solution cuts no corner between steps (``modcore.verify``).
+    """
+    (case,) = _cases([problem])
+    solve = _solve(subject, case.scene, case.name)
+    failure = _exactness_failure(case, solve)
+    assert failure is None, (f"{failure} -- with continuous_safety the same side must hold at both ends of every "
+                             "step; an encoding that declares segment_safe must write such rows itself")
+    between = solve.verification.min_clearance_between_steps if solve.verification else None
+    assert between is None or between >= -1e-6, (
+        f"{case.name}: the solution cuts a corner between steps by {-between:.3g} m although the scene asks for "
+        "continuous_safety")
+    J = solve.result.objective
+    return (f"J = {J:.10g}, J* = {case.objective:.10g} (rel. {relative_error(J, case.objective):.0e}), "  # type: ignore[arg-type]
+            f"clearance between steps {between if between is None else f'{between:.3g}'} m")
 
 
 class _NoSeparation(CollisionEncoding):

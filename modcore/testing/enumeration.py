@@ -9,7 +9,17 @@ models, its own objective -- and never imports ``modcore.formulation``,
 The square separation ``max(|x - o_x|, |y - o_y|) >= R`` of one obstacle at one
 step is the disjunction of four half-planes (right, left, above, below).  Fix
 a side for every (obstacle, step) pair and what is left is a convex QP, solved
-here with Clarabel.  Enumerating every assignment (``4^(n T)`` QPs) is exact
+here with Clarabel.
+
+The scene's extensions are written out here again too, from
+docs/scene-format.md alone: a rectangle has the four half-planes with
+``r + hx`` and ``r + hy``; a polygon one half-plane per edge of its
+Minkowski sum with the robot's square, computed here by a convex hull of
+its own (:func:`minkowski_sides`, no shapely, no ``modcore.shapes``); with
+``obstacle_contacts`` every two obstacles (not both fixed, not of one
+``group``) are a pair too, on the sum of their shapes; obstacles of one
+group get equal velocities; with ``continuous_safety`` a side is chosen
+per pair and *transition* and must hold at both of its ends.  Enumerating every assignment (``4^(n T)`` QPs) is exact
 but hopeless, so the enumeration is ordered as a best-first search over
 partial assignments:
 
@@ -66,6 +76,90 @@ def spec_robot_model(model: str, tau: float) -> SpecModel:
     raise ValueError(f"the spec defines no robot model {model!r}; known: single_integrator, double_integrator")
 
 
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull of 2-d points, counter-clockwise, collinear points dropped (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(np.asarray(points, float), 12))))
+    if len(pts) < 3:
+        return np.asarray(pts, float)
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-14:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-14:
+            upper.pop()
+        upper.append(p)
+    return np.asarray(lower[:-1] + upper[:-1], float)
+
+
+def minkowski_sides(half_extents: tuple[float, float], vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals and offsets of the edges of ``polygon ⊕ [-hx, hx] x [-hy, hy]``.
+
+    The sum of a convex polygon and a box is the hull of the polygon's
+    vertices moved to the box's corners; a point ``d`` is outside it (or on
+    it) when ``n_j . d >= c_j`` for some edge ``j``.
+    """
+    hx, hy = half_extents
+    corners = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)])
+    hull = convex_hull((np.asarray(vertices, float)[:, None, :] + corners[None]).reshape(-1, 2))
+    edge = np.roll(hull, -1, axis=0) - hull
+    normal = np.stack([edge[:, 1], -edge[:, 0]], axis=1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return normal, np.einsum("ij,ij->i", normal, hull)
+
+
+def _half_extents(obstacle) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """``(hx, hy)`` of a square (``radius``) or rectangle (``half_extents``) obstacle."""
+    if obstacle.half_extents is not None:
+        return float(obstacle.half_extents[0]), float(obstacle.half_extents[1])
+    return float(obstacle.radius), float(obstacle.radius)
+
+
+def _sides_against(first: tuple[float, float], obstacle) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Half-planes ``n . (p_first - o) >= c`` keeping a box of half-extents ``first`` clear of ``obstacle``."""
+    if obstacle.vertices is not None:
+        return minkowski_sides(first, np.asarray(obstacle.vertices, float))
+    hx, hy = _half_extents(obstacle)
+    normals = np.array([(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
+    return normals, np.array([first[0] + hx, first[0] + hx, first[1] + hy, first[1] + hy])
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """Two bodies to keep apart: ``first`` (-1: the robot, else an obstacle, never a polygon) and obstacle ``second``."""
+
+    first: int
+    second: int
+    normals: np.ndarray
+    offsets: np.ndarray
+
+
+def _is_fixed(obstacle) -> bool:  # type: ignore[no-untyped-def]
+    return all(tuple(obstacle.velocity_bound(a)) == (0.0, 0.0) for a in ("x", "y"))
+
+
+def separation_pairs(scene: Scene) -> list[_Pair]:
+    """The robot against every obstacle, then (with ``obstacle_contacts``) every two obstacles that may meet."""
+    r = scene.robot.radius
+    pairs = [_Pair(-1, i, *_sides_against((r, r), o)) for i, o in enumerate(scene.obstacles)]
+    if getattr(scene, "obstacle_contacts", False):
+        obstacles = scene.obstacles
+        for a in range(len(obstacles)):
+            for b in range(a + 1, len(obstacles)):
+                oa, ob = obstacles[a], obstacles[b]
+                if (oa.group is not None and oa.group == ob.group) or (_is_fixed(oa) and _is_fixed(ob)):
+                    continue
+                first, second = (b, a) if oa.vertices is not None else (a, b)
+                pairs.append(_Pair(first, second, *_sides_against(_half_extents(obstacles[first]), obstacles[second])))
+    return pairs
+
+
 def spec_obstacle_model(tau: float) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of the obstacle model of the spec (eq. obs_dyn): ``o_{k+1} = o_k + tau s_k``."""
     return np.eye(3), tau * np.eye(3)
@@ -113,6 +207,8 @@ class _Problem:
         self.model = spec_robot_model(scene.robot.model, scene.tau)
         self.layout = lay = _Layout(scene, self.model)
         self.separation = np.array([scene.robot.radius + o.radius for o in scene.obstacles], float)
+        self.pairs = separation_pairs(scene)
+        self.continuous = bool(getattr(scene, "continuous_safety", False))
         self.P, self.q, self.constant = self._objective()
         self.eq_rows: list[tuple[dict[int, float], float]] = []
         self.le_rows: list[tuple[dict[int, float], float]] = []
@@ -130,7 +226,19 @@ class _Problem:
             for c in range(3):
                 self.eq_rows.append(({lay.obstacles[i, 0, c]: 1.0}, obstacle.start_state[c]))
             self._dynamics(lay.obstacles[i], lay.velocities[i], a_o, b_o)
+        self._groups()
         self._bounds()
+
+    def _groups(self) -> None:
+        """Equal velocities for the members of one rigid group."""
+        lay, first_of = self.layout, {}
+        for i, obstacle in enumerate(self.scene.obstacles):
+            if obstacle.group is None:
+                continue
+            leader = first_of.setdefault(obstacle.group, i)
+            if leader != i:
+                for j, l in zip(lay.velocities[i].reshape(-1), lay.velocities[leader].reshape(-1)):
+                    self.eq_rows.append(({j: 1.0, l: -1.0}, 0.0))
 
     def _objective(self) -> tuple[sp.csc_matrix, np.ndarray, float]:
         scene, lay, w = self.scene, self.layout, self.scene.weights
@@ -196,18 +304,35 @@ class _Problem:
                 for k in range(scene.horizon - 1):
                     self._box(lay.velocities[i, k, c], s_low, s_high)
 
-    def side_row(self, i: int, k: int, side: int) -> tuple[dict[int, float], float]:
-        """``sign * (robot - obstacle)[axis] >= R`` written as ``<=`` row."""
-        axis, sign = SIDES[side]
+    def _columns(self, body: int, k: int) -> tuple[int, int]:
+        """Columns of the (x, y) of ``body`` (-1: the robot) at step ``k``."""
         lay = self.layout
-        c = self.model.position[axis]
-        return {lay.robot[k, c]: -sign, lay.obstacles[i, k, axis]: sign}, -self.separation[i]
+        if body < 0:
+            return tuple(int(lay.robot[k, c]) for c in self.model.position)  # type: ignore[return-value]
+        return int(lay.obstacles[body, k, 0]), int(lay.obstacles[body, k, 1])
+
+    def side_row(self, i: int, k: int, side: int) -> tuple[dict[int, float], float]:
+        """Side ``side`` of pair ``i`` at step ``k``, ``n . (first - second) >= c``, written as a ``<=`` row."""
+        pair = self.pairs[i]
+        normal, offset = pair.normals[side], pair.offsets[side]
+        row: dict[int, float] = {}
+        for sign, body in ((-1.0, pair.first), (1.0, pair.second)):
+            for column, n in zip(self._columns(body, k), normal):
+                if n != 0:
+                    row[column] = row.get(column, 0.0) + sign * n
+        return row, -float(offset)
+
+    def choice_rows(self, i: int, k: int, side: int) -> list[tuple[dict[int, float], float]]:
+        """The rows of choosing ``side`` for pair ``i`` at step ``k`` (or, continuous, at both ends of transition ``k``)."""
+        if self.continuous:
+            return [self.side_row(i, k, side), self.side_row(i, k + 1, side)]
+        return [self.side_row(i, k, side)]
 
     def solve(self, sides: dict[tuple[int, int], int]) -> tuple[float, np.ndarray] | None:
         """The QP with ``sides`` fixed: ``(objective, x)``, or None when infeasible."""
         import clarabel
 
-        le = self.le_rows + [self.side_row(i, k, s) for (i, k), s in sides.items()]
+        le = self.le_rows + [row for (i, k), s in sides.items() for row in self.choice_rows(i, k, s)]
         rows = self.eq_rows + le
         data, ri, ci, rhs = [], [], [], np.empty(len(rows))
         for r, (coef, value) in enumerate(rows):
@@ -229,16 +354,24 @@ class _Problem:
         return float(solution.obj_val) + self.constant, x
 
     def worst_overlap(self, x: np.ndarray) -> tuple[float, tuple[int, int] | None]:
-        """Largest ``R - max(|dx|, |dy|)`` over all pairs, and the pair."""
-        if not len(self.scene.obstacles):
+        """Largest overlap ``min_j (c_j - n_j . d)`` over all pairs and steps (or transitions), and where."""
+        if not self.pairs:
             return 0.0, None
         lay = self.layout
         robot = x[lay.robot[:, list(self.model.position)]]  # (T, 2)
         obstacles = x[lay.obstacles[:, :, :2]]  # (n, T, 2)
-        gap = np.max(np.abs(robot[None] - obstacles), axis=-1)  # (n, T)
-        overlap = self.separation[:, None] - gap
-        i, k = np.unravel_index(int(np.argmax(overlap)), overlap.shape)
-        return float(overlap[i, k]), (int(i), int(k))
+        worst, where = -np.inf, None
+        for i, pair in enumerate(self.pairs):
+            first = robot if pair.first < 0 else obstacles[pair.first]
+            d = first - obstacles[pair.second]  # (T, 2)
+            short = pair.offsets[None, :] - d @ pair.normals.T  # (T, m): how far each side is from holding
+            if self.continuous:  # a side must hold at both ends of a transition
+                short = np.maximum(short[:-1], short[1:])
+            overlap = short.min(axis=1)
+            k = int(np.argmax(overlap))
+            if overlap[k] > worst:
+                worst, where = float(overlap[k]), (i, k)
+        return worst, where
 
 
 def enumerate_optimum(scene: Scene, max_nodes: int = 20000) -> EnumerationResult:
@@ -270,6 +403,6 @@ def enumerate_optimum(scene: Scene, max_nodes: int = 20000) -> EnumerationResult
                 "optimal", bound, x[lay.robot], x[lay.controls], x[lay.obstacles], dict(sides), nodes
             )
         assert pair is not None
-        for side in range(4):
+        for side in range(len(problem.pairs[pair[0]].offsets)):
             push({**sides, pair: side})
     return EnumerationResult("infeasible", nodes=nodes)

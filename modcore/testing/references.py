@@ -349,6 +349,122 @@ def middle_step() -> ReferenceProblem:
     return _problem(middle_step, scene, "optimal", 0.8404566630568411, ("M",))
 
 
+# ---- shapes, contacts, rigid groups and continuous safety (docs/scene-format.md) -----------
+def rectangle_wall() -> ReferenceProblem:
+    """A thin fixed wall (a rectangle) across the way: the robot goes round its lower end; nothing moves.
+
+    The :func:`free_path` scene (robot radius 0.2, ``(0, 0)`` to ``(4, 0)``,
+    ``T = 11``) with W (``half_extents = [0.1, 0.6]``, fixed) at ``(2, 0.35)``:
+    W covers ``x`` in ``[1.9, 2.1]``, ``y`` in ``[-0.25, 0.95]``.  With the
+    robot's square its sides are ``|x - 2| >= 0.3`` or ``y - 0.35 >= 0.8``
+    or ``0.35 - y >= 0.8``.  Only the free path's step 6 (``x = 1.98``) lies
+    in the band ``|x - 2| < 0.3`` and a step (0.396 m) cannot jump the band
+    (0.6 m), so the robot is below ``y = -0.45`` there (by hand).
+    Enumeration (13 QPs): below W at step 6 only (``y = -0.45``), the free
+    path's ``x``; ``J_r = 1.6643643``, ``J_o = 0``,
+
+        J* = 0.8321821552722213, moved: none.
+
+    W as the square of ``max(hx, hy) = 0.6`` widens the band to
+    ``|x - 2| < 0.8`` (J = 0.8422658), as the square of ``min = 0.1`` puts
+    the line ``y = 0`` clear of it (the free path, J = 80/101): an encoding
+    that makes either square of the rectangle misses ``J*``.
+    """
+    scene = Scene("rectangle_wall", 11, 0.5, _robot(),
+                  (ObstacleSpec("W", (2.0, 0.35), None, 0.0, half_extents=(0.1, 0.6)),))
+    return _problem(rectangle_wall, scene, "optimal", 0.8321821552722213)
+
+
+def polygon_diamond() -> ReferenceProblem:
+    """A fixed diamond (a convex polygon) on the way: the robot passes under its lowest corner; nothing moves.
+
+    The :func:`fixed_obstacle` scene with W replaced by D, the diamond of
+    vertices ``(±0.5, 0), (0, ±0.5)`` about ``(2, 0.1)``, fixed; its bounding
+    square is W's, so an encoding that takes the polygon as its box gets
+    :func:`fixed_obstacle`'s ``0.8809818``.  D ⊕ the robot's square (0.2) is
+    an octagon with a bottom edge ``y = 0.1 - 0.5 - 0.2 = -0.6`` over
+    ``x`` in ``[1.8, 2.2]`` and slanted edges ``|x - 2| + |y - 0.1| >= 0.7``
+    beside it (by hand).  Enumeration (25 QPs, 8 sides): only step 6
+    (``x = 1.98``) is inside, on the bottom edge (``y = -0.6``); ``J_r =
+    1.7267467``, ``J_o = 0``,
+
+        J* = 0.8633733306218119, moved: none.
+    """
+    diamond = ((0.5, 0.0), (0.0, 0.5), (-0.5, 0.0), (0.0, -0.5))
+    scene = Scene("polygon_diamond", 11, 0.5, _robot(), (ObstacleSpec("D", (2.0, 0.1), None, 0.0, vertices=diamond),))
+    return _problem(polygon_diamond, scene, "optimal", 0.8633733306218119)
+
+
+def _contacts_robot() -> RobotSpec:
+    return _robot(y=0.3, radius=0.15)
+
+
+def contacts_push() -> ReferenceProblem:
+    """A pushed box may not pass through the fixed one below it (``obstacle_contacts``): it is pushed up instead.
+
+    Robot radius 0.15 in ``|y| <= 0.3`` from ``(0, 0)`` to ``(4, 0)``,
+    ``T = 11``; A (``half_extents = [0.3, 0.3]``, ``s_max = 1``) at
+    ``(2, 0)``, B (``[0.3, 0.1]``, fixed) at ``(2, -0.5)``, 0.1 below A.  To
+    pass A the robot needs ``|y - o_y| >= 0.45`` with ``|y| <= 0.3``: A moves
+    down by 0.15 (the robot above) or up (the robot below).  Without
+    contacts the cheaper way moves A down 0.15, into B (J = 1.5970255).
+    With them A stops 0.1 lower at the latest (touching B), so it goes up,
+    and the robot below it must keep ``y >= -0.25`` over B: A moves up 0.2
+    (by hand).  Enumeration (97 QPs): A at ``y = 0.2``, the robot at ``y =
+    -0.25`` at step 7 (``x = 2.03``), touching both; ``J_r = 1.6824009``,
+    ``J_o = 0.0133351``,
+
+        J* = 2.174713478279102, moved: A.
+    """
+    obstacles = (ObstacleSpec("A", (2.0, 0.0), None, 1.0, half_extents=(0.3, 0.3)),
+                 ObstacleSpec("B", (2.0, -0.5), None, 0.0, half_extents=(0.3, 0.1)))
+    scene = Scene("contacts_push", 11, 0.5, _contacts_robot(), obstacles, obstacle_contacts=True)
+    return _problem(contacts_push, scene, "optimal", 2.174713478279102, ("A",))
+
+
+def contacts_group() -> ReferenceProblem:
+    """:func:`contacts_push` with A made of two halves in one rigid ``group``: they move as one.
+
+    A1 and A2 (``half_extents = [0.15, 0.3]``, touching at ``x = 2``) at
+    ``(1.85, 0)`` and ``(2.15, 0)`` form A; they share ``group = "A"``, so
+    they get the same velocity at every step and no contact rows between
+    them.  The optimum is :func:`contacts_push`'s motion with both halves
+    paying for it (each weight 1: ``J_o`` doubles).  Enumeration (209 QPs):
+    both up 0.2, the robot below at step 7; ``J_r = 1.6827598``, ``J_o =
+    0.0266676``,
+
+        J* = 3.5081368725552835, moved: A1, A2.
+
+    Without the group the halves part (A2 is pushed right and up less) and
+    J = 3.1631986: a model that ignores groups misses ``J*``.
+    """
+    obstacles = (ObstacleSpec("A1", (1.85, 0.0), None, 1.0, half_extents=(0.15, 0.3), group="A"),
+                 ObstacleSpec("A2", (2.15, 0.0), None, 1.0, half_extents=(0.15, 0.3), group="A"),
+                 ObstacleSpec("B", (2.0, -0.5), None, 0.0, half_extents=(0.3, 0.1)))
+    scene = Scene("contacts_group", 11, 0.5, _contacts_robot(), obstacles, obstacle_contacts=True)
+    return _problem(contacts_group, scene, "optimal", 3.5081368725552835, ("A1", "A2"))
+
+
+def continuous_corner() -> ReferenceProblem:
+    """:func:`fixed_obstacle` with ``continuous_safety``: the robot may not cut W's corners between steps.
+
+    :func:`fixed_obstacle`'s optimum is below W only at steps 5-7 and cuts
+    its lower corners on the steps into and out of that run.  With the
+    same side held at both ends of every step (the segment between two
+    steps then clears W), the robot must be below ``y = -0.6`` from the
+    step before it enters W's band ``|x - 2| < 0.7`` to the one after it
+    leaves.  Enumeration with a side per transition (21 QPs): below W from
+    step 4 to step 8; ``J_r = 1.8202877``, ``J_o = 0``,
+
+        J* = 0.9101438720353485, moved: none
+
+    (the step-only optimum is 0.8809818).
+    """
+    scene = Scene("continuous_corner", 11, 0.5, _robot(), (ObstacleSpec("W", (2.0, 0.1), 0.5, 0.0),),
+                  continuous_safety=True)
+    return _problem(continuous_corner, scene, "optimal", 0.9101438720353485)
+
+
 REFERENCE_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
     "free_path": free_path,
     "one_obstacle": one_obstacle,
@@ -377,11 +493,32 @@ ENCODING_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
 """Problems made to expose encoding bugs: sizes paired wrongly, M capped, the last or a middle step left out."""
 
 
+SHAPE_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
+    "rectangle_wall": rectangle_wall,
+    "polygon_diamond": polygon_diamond,
+}
+"""Problems with a rectangle and a polygon: an encoding that takes the shape must find the optimum."""
+
+CONTACT_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
+    "contacts_push": contacts_push,
+    "contacts_group": contacts_group,
+}
+"""Problems with ``obstacle_contacts`` (and a rigid group): an encoding that takes contacts must find the optimum."""
+
+CONTINUOUS_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
+    "continuous_corner": continuous_corner,
+}
+"""Problems with ``continuous_safety``: every encoding (the planner adds the segment-safe rows) finds the optimum."""
+
+_ALL_PROBLEMS = (REFERENCE_PROBLEMS, ONE_OBSTACLE_PROBLEMS, ENCODING_PROBLEMS, SHAPE_PROBLEMS, CONTACT_PROBLEMS,
+                 CONTINUOUS_PROBLEMS)
+
+
 def reference_problem(name: str) -> ReferenceProblem:
     """The reference problem ``name``; KeyError naming the known ones otherwise."""
-    factory = REFERENCE_PROBLEMS.get(name) or ONE_OBSTACLE_PROBLEMS.get(name) or ENCODING_PROBLEMS.get(name)
+    factory = next((table[name] for table in _ALL_PROBLEMS if name in table), None)
     if factory is None:
-        known = ", ".join(sorted({*REFERENCE_PROBLEMS, *ONE_OBSTACLE_PROBLEMS, *ENCODING_PROBLEMS}))
+        known = ", ".join(sorted({name for table in _ALL_PROBLEMS for name in table}))
         raise KeyError(f"no reference problem {name!r}; known: {known}")
     return factory()
 

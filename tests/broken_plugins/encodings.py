@@ -525,3 +525,105 @@ class StricterInfeasibleEncoding(PaperBigM):
 
     def relaxed_at_most(self) -> float:
         return len(self.sides) - 2.0
+
+
+# ---- shapes, contacts and continuous safety (issue 14) ------------------------------
+class _SquaresOfTight(TightBigMEncoding):
+    """``bigm-tight`` that declares every shape but separates each obstacle as the square of ``square_size``."""
+
+    name = "broken_squares_of_tight_base"
+    description = "base of the shape mutants"
+    shapes = frozenset({"square", "rectangle", "polygon"})
+
+    def square_size(self, obstacle) -> float:  # type: ignore[no-untyped-def]
+        return float(obstacle.radius)
+
+    def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        import dataclasses
+
+        scene = context.scene
+        separation = np.array([scene.robot.radius + self.square_size(o) for o in scene.obstacles], float)
+        return super().encode(model, dataclasses.replace(context, pairs=None, separation=separation))
+
+
+class RectangleAsMaxSquareEncoding(_SquaresOfTight):
+    """Takes a rectangle as the square of ``max(hx, hy)`` (its bounding square): sound, but it loses points.
+
+    On ``rectangle_wall`` the wall's band widens from ``|x - 2| < 0.3`` to
+    ``< 0.8`` and J rises to 0.8422658 above J* = 0.8321822:
+    ``check_shape_reference[rectangle_wall]`` fails.
+    """
+
+    name = "broken_rectangle_as_max_square"
+    description = "broken on purpose: a rectangle taken as the square of max(hx, hy)"
+    must_fail = "check_shape_reference[rectangle_wall]"
+    shapes = frozenset({"square", "rectangle"})
+
+    def square_size(self, obstacle) -> float:  # type: ignore[no-untyped-def]
+        return float(max(obstacle.extents))
+
+
+class RectangleAsMinSquareEncoding(_SquaresOfTight):
+    """Takes a rectangle as the square of ``min(hx, hy)``: the robot drives through the wall's long side.
+
+    On ``rectangle_wall`` the free path (80/101) is admitted, below J* and
+    overlapping W: ``check_shape_reference[rectangle_wall]`` fails.
+    """
+
+    name = "broken_rectangle_as_min_square"
+    description = "broken on purpose: a rectangle taken as the square of min(hx, hy)"
+    must_fail = "check_shape_reference[rectangle_wall]"
+    shapes = frozenset({"square", "rectangle"})
+
+    def square_size(self, obstacle) -> float:  # type: ignore[no-untyped-def]
+        return float(min(obstacle.extents))
+
+
+class PolygonAsBoxEncoding(_SquaresOfTight):
+    """Declares polygons but separates each as its bounding square (``radius``): the diamond's corners are lost.
+
+    On ``polygon_diamond`` it finds ``fixed_obstacle``'s 0.8809818 above
+    J* = 0.8633733: ``check_shape_reference[polygon_diamond]`` fails.
+    """
+
+    name = "broken_polygon_as_box"
+    description = "broken on purpose: a polygon taken as its bounding square"
+    must_fail = "check_shape_reference[polygon_diamond]"
+
+
+class IgnoresContactsEncoding(TightBigMEncoding):
+    """Declares ``contacts`` but separates only the robot's pairs: a pushed box passes through the fixed one.
+
+    On ``contacts_push`` A is pushed down into B (J = 1.5970255 below
+    J* = 2.1747135), and on ``contacts_group`` the group likewise:
+    ``check_contact_reference`` fails on both.
+    """
+
+    name = "broken_ignores_contacts"
+    description = "broken on purpose: obstacle contacts declared but not separated"
+    must_fail = ("check_contact_reference[contacts_push]", "check_contact_reference[contacts_group]")
+    shapes = frozenset({"square", "rectangle", "polygon"})
+
+    def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
+        import dataclasses
+
+        pairs = context.geometry
+        n = pairs.n_robot
+        robot_only = dataclasses.replace(pairs, first=pairs.first[:n], second=pairs.second[:n], normals=pairs.normals[:n],
+                                         offsets=pairs.offsets[:n], present=pairs.present[:n], labels=pairs.labels[:n])
+        return super().encode(model, dataclasses.replace(context, pairs=robot_only))
+
+
+class FalselySegmentSafeEncoding(PaperBigM):
+    """The paper's big-M form declaring ``segment_safe = True``: the planner adds no segment-safe rows.
+
+    Its rows hold at the steps only, so with ``continuous_safety`` the plan
+    still cuts W's corners: on ``continuous_corner`` J = 0.8809818 (the
+    step-only optimum) below J* = 0.9101439, and the verifier sees the cut
+    between steps: ``check_continuous_safety`` fails.
+    """
+
+    name = "broken_falsely_segment_safe"
+    description = "broken on purpose: declares its rows segment-safe when they hold at the steps only"
+    must_fail = "check_continuous_safety[continuous_corner]"
+    segment_safe = True
