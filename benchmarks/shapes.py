@@ -187,12 +187,13 @@ def model_sizes() -> list[dict[str, Any]]:
     return rows
 
 
-def _solve_row(scene: Scene, time_limit: float, slices: int = 1, figure: Path | None = None) -> dict[str, Any]:
-    planner = Planner(SolveConfig(time_limit=time_limit, threads=1, slices=slices))
+def _solve_row(scene: Scene, time_limit: float, slices: int = 1, figure: Path | None = None,
+               encoding: str = "bigm") -> dict[str, Any]:
+    planner = Planner(SolveConfig(time_limit=time_limit, threads=1, slices=slices, encoding=encoding))
     start = time.perf_counter()
     result = planner.solve(scene)
     wall = time.perf_counter() - start
-    row: dict[str, Any] = {"scene": scene.name, "m": slices, "status": result.status.value,
+    row: dict[str, Any] = {"scene": scene.name, "encoding": encoding, "m": slices, "status": result.status.value,
                            "wall_seconds": round(wall, 1), "objective": result.objective, "J_r": result.J_r,
                            "J_o": result.J_o, "mip_gap": result.mip_gap, "binaries": result.model.get("binaries"),
                            "rows": result.model.get("rows"), "message": result.message[:300]}
@@ -221,18 +222,21 @@ def _solve_row(scene: Scene, time_limit: float, slices: int = 1, figure: Path | 
             figure.parent.mkdir(parents=True, exist_ok=True)
             plot_result(scene, result, figure)
             row["figure"] = str(figure.relative_to(ROOT))
+            result.write_json(figure.with_suffix(".json"))
     return row
 
 
-def solve_all(time_limit: float, only: list[str] | None = None) -> list[dict[str, Any]]:
-    """Solve every domain (or those whose scene name is in ``only``), one at a time."""
+def solve_all(time_limit: float, only: list[str] | None = None, slices: int = 1,
+              encoding: str = "bigm") -> list[dict[str, Any]]:
+    """Solve every domain (or those whose scene name is in ``only``), one at a time; figure and result JSON each."""
     rows = []
     for domain, version, scene in domains():
         if only and scene.name not in only:
             continue
         print(f"solving {scene.name} ({time_limit:g} s) ...", file=sys.stderr, flush=True)
+        tag = "" if (slices, encoding) == (1, "bigm") else f"_{encoding}_m{slices}"
         row = {"domain": domain, "version": version,
-               **_solve_row(scene, time_limit, figure=FIGURES / f"{scene.name}.png")}
+               **_solve_row(scene, time_limit, slices, FIGURES / f"{scene.name}{tag}.png", encoding)}
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     return rows
@@ -272,7 +276,7 @@ def markdown(rows: list[dict[str, Any]], columns: list[str]) -> str:
 COLUMNS = {
     "scenes": ["file", "obstacles"],
     "sizes": ["domain", "version", "scene", "obstacles", "binaries", "rows", "variables", "build_seconds"],
-    "solve": ["domain", "version", "status", "wall_seconds", "objective", "J_r", "J_o", "mip_gap", "moved",
+    "solve": ["domain", "version", "encoding", "m", "status", "wall_seconds", "objective", "J_r", "J_o", "mip_gap", "moved",
               "binaries", "geometry_ok", "corner_cuts", "deepest_cut", "pairs_overlapping_new",
               "deepest_pair_overlap"],
     "interpenetration": ["scene", "m", "status", "wall_seconds", "objective", "mip_gap", "moved",
@@ -286,17 +290,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("part", choices=sorted(COLUMNS))
     parser.add_argument("--time-limit", type=float, default=60.0, help="seconds per solve (default 60)")
     parser.add_argument("--only", nargs="*", help="solve: only these scene names")
+    parser.add_argument("--slices", type=int, default=1, help="solve: number of slices m (default 1)")
+    parser.add_argument("--encoding", default="bigm", help="solve: the collision encoding (default bigm)")
     args = parser.parse_args(argv)
     if args.part == "scenes":
         rows = write_scenes()
     elif args.part == "sizes":
         rows = model_sizes()
     elif args.part == "solve":
-        rows = solve_all(args.time_limit, args.only)
+        rows = solve_all(args.time_limit, args.only, args.slices, args.encoding)
     else:
         rows = interpenetration(args.time_limit)
     RUNS.mkdir(exist_ok=True)
-    suffix = "" if not args.only else "_" + "_".join(args.only)
+    suffix = ("" if not args.only else "_" + "_".join(args.only)) + (
+        "" if (args.slices, args.encoding) == (1, "bigm") else f"_{args.encoding}_m{args.slices}")
     (RUNS / f"{args.part}{suffix}.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     print(markdown(rows, COLUMNS[args.part]))
     return 0
