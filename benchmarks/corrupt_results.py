@@ -1,8 +1,9 @@
 """Corrupted result files against ``modcore verify``: 0 false passes and 0 tracebacks (issue 18, done-when 1).
 
-Real results are made first (``modcore solve`` with SCIP on five small scenes:
-an optimal single-integrator solve, a time-limited feasible one with 36
-obstacles, a sliced one (m = 2), a double integrator, an infeasible one),
+Real results are made first (``modcore solve`` on five small scenes, seven
+solves: an optimal single-integrator solve with SCIP, a time-limited feasible
+one with 36 obstacles, a sliced one (m = 2), a double integrator, an
+infeasible one, the exact strategy ``capped``, CP-SAT with the polish),
 then every kind of corruption issue 18 lists, and more, is applied to every
 result it fits, plus valid controls (each file as written, re-serialised
 compactly with its keys shuffled, with a key of its own in ``extra``, without
@@ -22,7 +23,7 @@ refusal.  Run::
 
     python benchmarks/corrupt_results.py [--work DIR] [--subprocess 40] [--markdown]
 
-About 1-2 minutes on a loaded 2-core machine (the five solves take most of it).
+About 2-3 minutes on a loaded 2-core machine (the solves and the separate processes take most of it).
 """
 
 from __future__ import annotations
@@ -126,6 +127,8 @@ SOURCES: dict[str, tuple[str | Path, list[str]]] = {
     "tiny-sliced": (TINY, ["--time-limit", "30", "--slices", "2"]),
     "double-optimal": (DOUBLE, ["--time-limit", "30"]),
     "infeasible": (INFEASIBLE, ["--time-limit", "30"]),
+    "tiny-capped": (TINY, ["--time-limit", "30", "--slicing", "capped"]),
+    "tiny-cpsat-polish": (TINY, ["--time-limit", "30", "--backend", "cpsat", "--polish"]),
 }
 """Each real result: the scene (TOML text or file) and the flags of its solve."""
 
@@ -470,6 +473,35 @@ def run_as_process(case: Case) -> tuple[int | None, str, str, str]:
     return done.returncode, done.stdout, done.stderr, trace
 
 
+CHILD = r"""
+import contextlib, io, json, sys, traceback
+from modcore.cli import main
+out = []
+for scene, path in json.load(sys.stdin):
+    o, e = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(o), contextlib.redirect_stderr(e):
+        try:
+            code, trace = main(["verify", scene, path]), ""
+        except SystemExit as exc:
+            code, trace = (exc.code if isinstance(exc.code, int) else 2), ""
+        except BaseException:
+            code, trace = None, traceback.format_exc()
+    out.append([code, o.getvalue(), e.getvalue(), trace])
+json.dump(out, sys.__stdout__)
+"""
+"""Runs every case through another tree's ``modcore verify`` in one process (``--against-tree``)."""
+
+
+def run_against_tree(cases: list[Case], tree: Path) -> list[tuple[int | None, str, str, str]]:
+    """Every case verified by the ``modcore`` of another checkout (e.g. before this work), in one child process."""
+    env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{tree / 'plugins'}"}
+    done = subprocess.run([sys.executable, "-c", CHILD], input=json.dumps([[str(c.scene), str(c.path)] for c in cases]),
+                          capture_output=True, text=True, env=env, timeout=3600, cwd=tree)  # not this checkout
+    if done.returncode != 0:
+        raise SystemExit(f"--against-tree {tree}: {done.stderr.strip().splitlines()[-1:]}")
+    return [tuple(row) for row in json.loads(done.stdout)]  # type: ignore[misc]
+
+
 def classify(code: int | None, stdout: str, stderr: str, trace: str) -> str:
     """accepted, refused-false (exit 1), refused-unreadable (exit 2), or traceback."""
     if trace or code is None or len(stderr.strip().splitlines()) > 1:
@@ -490,6 +522,8 @@ def main_benchmark() -> int:
                         help="also run up to N cases (one per kind first) as separate processes")
     parser.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
     parser.add_argument("--list", action="store_true", help="list every case's verdict")
+    parser.add_argument("--against-tree", metavar="DIR", help="also verify every file with the modcore of another "
+                        "checkout (git archive COMMIT modcore plugins | tar -x -C DIR), for a before/after count")
     args = parser.parse_args()
     work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix="modcore-corrupt-"))
     work.mkdir(parents=True, exist_ok=True)
@@ -551,6 +585,15 @@ def main_benchmark() -> int:
                 print(f"PROBLEM as a process {case.source}/{case.kind}: {outside}, in process {inside}")
         print(f"as separate processes: {len(chosen)} files (one per kind), {mismatches} verdicts differ from the "
               f"in-process run, {time.perf_counter() - start:.1f} s")
+    if args.against_tree:
+        start = time.perf_counter()
+        before = [classify(*row) for row in run_against_tree(cases, Path(args.against_tree))]
+        passed = sum(1 for case, verdict in zip(cases, before) if not case.valid and verdict == "accepted")
+        crashed = sum(1 for verdict in before if verdict == "traceback")
+        refused_valid = sum(1 for case, verdict in zip(cases, before) if case.valid and verdict != "accepted")
+        kinds_passed = sorted({case.kind for case, verdict in zip(cases, before) if not case.valid and verdict == "accepted"})
+        print(f"the tree {args.against_tree}: false passes {passed}, tracebacks {crashed}, false refusals of valid "
+              f"controls {refused_valid} ({time.perf_counter() - start:.1f} s); kinds passed: {', '.join(kinds_passed)}")
     return 1 if false_passes or tracebacks or false_refusals else 0
 
 
