@@ -39,7 +39,7 @@ from modcore.backend import (
 )
 from modcore.config import SolveConfig
 from modcore.dynamics import OBSTACLE_MODEL, ObstacleDynamics, RobotDynamics
-from modcore.encoding import CollisionEncoding
+from modcore.encoding import CollisionEncoding, scene_refusal
 from modcore.errors import CapabilityError, ModcoreError, PluginError, SceneError
 from modcore.formulation import BuiltModel, build_model
 from modcore.input_limits import check_model_size, estimated_build_seconds
@@ -175,7 +175,24 @@ class Planner:
     def build(self, scene: Scene) -> BuiltModel:
         """The neutral model of ``scene`` with the configured encoding (refused first if its estimate is too large)."""
         check_model_size(scene, self.config.max_model_size)
+        scene = self.scene_as_configured(scene)
+        self.check_scene(scene, self.encoding)
         return build_model(scene, self.robot_dynamics(scene), self.obstacle_dynamics, self.encoding)
+
+    def scene_as_configured(self, scene: Scene) -> Scene:
+        """``scene`` with the config's overrides of its keys (``continuous_safety``)."""
+        wanted = self.config.continuous_safety
+        if wanted is None or wanted == scene.continuous_safety:
+            return scene
+        return scene.replace(continuous_safety=wanted)
+
+    def check_scene(self, scene: Scene, encoding: CollisionEncoding) -> None:
+        """Refuse a scene with a shape or contacts ``encoding`` does not declare, naming the installed ones that can."""
+        if scene_refusal(encoding, scene) is None:
+            return
+        capable = [name for name in self.registry.names("encoding", available_only=True)
+                   if scene_refusal(self.registry.entries["encoding"][name].cls, scene) is None]
+        raise CapabilityError(scene_refusal(encoding, scene, capable))
 
     def remaining_seconds(self) -> float | None:
         """Seconds left of the whole solve's time limit (None: no limit, or not inside :meth:`solve`)."""
@@ -195,6 +212,8 @@ class Planner:
     # ---- solving ------------------------------------------------------------------
     def solve(self, scene: Scene) -> Result:
         """Solve ``scene`` with the configured strategy; the result is verified."""
+        scene = self.scene_as_configured(scene)
+        self.check_scene(scene, self.encoding)
         dynamics = self.robot_dynamics(scene)
         if self.config.slices > scene.horizon - 1:
             raise SceneError(
@@ -256,9 +275,11 @@ class Planner:
         for _, before in self._window_listeners:
             if before is not None:
                 before(scene)
+        scene = self.scene_as_configured(scene)
         dynamics = self.robot_dynamics(scene)
         solver_backend = self._backend_named(backend)
         solver_encoding = self._encoding_named(encoding)
+        self.check_scene(scene, solver_encoding)
         caps = [c for c in (objective_cap, self.config.objective_cap) if c is not None]
         cap = min(caps) if caps else None
         build_start = time.perf_counter()
