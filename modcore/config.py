@@ -24,6 +24,7 @@ kind::
     obstacle_model = "obstacle"   # the ObstacleDynamics plugin that moves every obstacle
     max_model_size = 300000 # refuse a scene whose model is estimated above this many variables; 0: no limit
     continuous_safety = true   # optional: override the scene's key (separation along every step, no corner cut)
+    moved_threshold = 0.01  # metres: the summary and figures name an obstacle as moved only above this
 
     [backend_options]       # passed to the backend plugin, e.g. SCIP parameters
     [polish_options]        # passed to the polish backend, e.g. solver = "highs"
@@ -44,6 +45,9 @@ from typing import Any, Mapping
 from modcore.errors import ConfigError
 from modcore.input_limits import DEFAULT_MAX_MODEL_SIZE, check_data_nesting, check_toml_nesting, read_limited_text
 from modcore.options import COMMON_SOLVE_OPTIONS
+
+DEFAULT_MOVED_THRESHOLD = 0.01
+"""Metres (1 cm): a displacement below it is solver noise in a summary, well above the solvers' tolerances."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,8 @@ class SolveConfig:
     """Refuse a scene whose model is estimated above this many variables (:mod:`modcore.input_limits`); 0: no limit."""
     continuous_safety: bool | None = None
     """Override the scene's ``continuous_safety`` (segment-safe rows beside the encoding's); None: the scene's."""
+    moved_threshold: float = DEFAULT_MOVED_THRESHOLD
+    """Metres: the summary and figures name an obstacle as moved only when displaced by more (solver noise below)."""
 
     def __post_init__(self) -> None:
         validate_config(self)
@@ -122,6 +128,9 @@ def validate_config(config: SolveConfig, source: str = "config") -> None:
         _number(source, "objective_cap", config.objective_cap)
         if config.objective_cap < 0:
             raise ConfigError(f"{source}: objective_cap: must be >= 0 (a cost), got {config.objective_cap!r}")
+    _number(source, "moved_threshold", config.moved_threshold)
+    if config.moved_threshold < 0:
+        raise ConfigError(f"{source}: moved_threshold: must be >= 0 metres, got {config.moved_threshold!r}")
     _number(source, "probe_share", config.probe_share)
     if not 0 < config.probe_share < 1:
         raise ConfigError(f"{source}: probe_share: must be in (0, 1), got {config.probe_share!r}")
