@@ -19,6 +19,7 @@ import numpy as np
 from modcore.errors import CapabilityError
 from modcore.model import MIQPModel
 from modcore.options import COMMON_SOLVE_OPTIONS, Configurable, Option
+from modcore.progress import ProgressCallback
 from modcore.status import Status
 
 __all__ = [
@@ -62,6 +63,12 @@ class Capabilities:
         without a bound of its own model (e.g. one that solves a
         discretisation) declares False; the option is then passed on or
         ignored, and not checked.
+    progress
+        Fires ``SolveOptions.on_progress`` (:mod:`modcore.progress`): at least
+        ``start`` and ``end``, and ``incumbent``/``bound`` events when the
+        solver reports them, every value the model's own objective (checked by
+        the suite's ``check_progress_events``).  A backend without it may
+        still fire events; the Planner's own window events come regardless.
     """
 
     binary: bool = True
@@ -73,6 +80,7 @@ class Capabilities:
     cuts: bool = False
     tolerance: float = 1e-4
     mip_gap: bool = True
+    progress: bool = False
 
     def features(self) -> frozenset[str]:
         """Names of the supported features, as encodings' ``requires`` name them."""
@@ -95,6 +103,9 @@ class SolveOptions:
     warm_start: np.ndarray | None = None
     stop_at_objective: float | None = None
     """A hint: stop once an incumbent this good is found (a strategy re-caps the model then); may be ignored."""
+    on_progress: ProgressCallback | None = None
+    """Called with a :class:`~modcore.progress.Progress` as the solve moves (``Capabilities.progress``: at least
+    ``start`` and ``end``); use :class:`~modcore.progress.ProgressReporter` to fire it. None: nobody listens."""
 
 
 @dataclass

@@ -18,6 +18,12 @@ subclassing the Planner.  A window's anytime data (the backend's incumbent
 trace, root bound and first incumbent, :class:`~modcore.backend.BackendResult`)
 is copied to ``result.extra["anytime"]``; ``result.extra["backend"]`` holds the
 backend's own ``details``.
+
+Progress: ``Planner(config, on_progress=fn)``, :meth:`Planner.add_progress_listener` or
+``planner.solve(scene, on_progress=fn)`` call ``fn`` with a :class:`~modcore.progress.Progress`
+as the solve moves: the backend's events (``SolveOptions.on_progress``) with the window and round the
+strategy reports (:meth:`Planner.report_stage`) and the seconds since the solve began, and the
+Planner's ``solve_start``, ``window_start``, ``window_end``, ``solve_end``.
 """
 
 from __future__ import annotations
@@ -46,6 +52,7 @@ from modcore.input_limits import check_model_size, estimated_build_seconds
 from modcore.options import check_solve_options, solve_option_spec
 from modcore.plugin import PluginRegistry, default_registry
 from modcore.polish import keep_better, polish
+from modcore.progress import ProgressCallback, ProgressRelay
 from modcore.probing import probe_binaries
 from modcore.result import Result
 from modcore.scene import Scene
@@ -81,7 +88,8 @@ class Planner:
     (``planner.add_window_listener(lambda scene, result, outcome: ...)``).
     """
 
-    def __init__(self, config: SolveConfig | None = None, registry: PluginRegistry | None = None) -> None:
+    def __init__(self, config: SolveConfig | None = None, registry: PluginRegistry | None = None,
+                 on_progress: ProgressCallback | None = None) -> None:
         self.config = config or SolveConfig()
         self.registry = registry or default_registry()
         self.backend: Backend = self._make("backend", self.config.backend, self.config.backend_options)
@@ -91,6 +99,9 @@ class Planner:
         self._other_backends: dict[str, Backend] = {}
         self._other_encodings: dict[str, CollisionEncoding] = {}
         self._window_listeners: list[tuple[WindowListener | None, WindowStartListener | None]] = []
+        self._progress_listeners: list[ProgressCallback] = [] if on_progress is None else [on_progress]
+        self._relay = ProgressRelay(self._progress_listeners)
+        self._solve_depth = 0
         self.polisher: Backend | None = (
             self._make("backend", self.config.polish_backend, self.config.polish_options) if self.config.polish else None
         )
@@ -210,7 +221,39 @@ class Planner:
                 source=scene.source, key="horizon")
 
     # ---- solving ------------------------------------------------------------------
-    def solve(self, scene: Scene) -> Result:
+    def solve(self, scene: Scene, on_progress: ProgressCallback | None = None) -> Result:
+        """Solve ``scene`` with the configured strategy; the result is verified.
+
+        ``on_progress`` is called, beside the Planner's progress listeners, with each
+        :class:`~modcore.progress.Progress` of this solve (see :meth:`add_progress_listener`).
+        """
+        if on_progress is not None:
+            self._progress_listeners.append(on_progress)
+        try:
+            return self._solve_reporting(scene)
+        finally:
+            if on_progress is not None and on_progress in self._progress_listeners:
+                self._progress_listeners.remove(on_progress)
+
+    def _solve_reporting(self, scene: Scene) -> Result:
+        """:meth:`solve` between its ``solve_start`` and ``solve_end`` events (the outermost solve only)."""
+        self._solve_depth += 1
+        outermost = self._solve_depth == 1
+        try:
+            if outermost:
+                self._relay.restart()
+                self._relay.planner_event("solve_start", message=f"{self.strategy.name} m={self.config.slices}")
+            result = self._solve(scene)
+            if outermost:
+                self._relay.set_stage(window=None, n_windows=None, round=None, phase=None)
+                self._relay.planner_event("solve_end", result.objective, result.best_bound,
+                                          f"{result.status.value}")
+                self._relay.raise_pending()
+            return result
+        finally:
+            self._solve_depth -= 1
+
+    def _solve(self, scene: Scene) -> Result:
         """Solve ``scene`` with the configured strategy; the result is verified."""
         scene = self.scene_as_configured(scene)
         self.check_scene(scene, self.encoding)
@@ -242,6 +285,7 @@ class Planner:
         """Add ``epsilon`` (and with ``compare_exact`` the deltas and the bound) to ``result.extra``."""
         exact = None
         if self.config.compare_exact:
+            self.report_stage(window=None, n_windows=None, round=None, phase="exact reference solve")
             exact = self.solve_window(scene)
             result.extra["J_star_seconds"] = exact.solve_seconds
         lengths = result.slicing.get("lengths") or [scene.horizon - 1]
@@ -275,6 +319,8 @@ class Planner:
         for _, before in self._window_listeners:
             if before is not None:
                 before(scene)
+        if self._solve_depth == 0:  # a window solved on its own: its clock starts now
+            self._relay.restart()
         scene = self.scene_as_configured(scene)
         dynamics = self.robot_dynamics(scene)
         solver_backend = self._backend_named(backend)
@@ -314,7 +360,10 @@ class Planner:
                 Status.NO_SOLUTION, wall_seconds=0.0,
                 message=f"time limit reached before the solver started (model built in {build_seconds:.2f} s)")
         else:
-            backend_result = self._call_backend(built, options, solver_backend)
+            self._relay.planner_event("window_start", message=f"{solver_backend.name}, {built.model.n_binaries} binaries")
+            relay = self._relay.emit if self._relay.active else None
+            backend_result = self._call_backend(built, dataclasses.replace(options, on_progress=relay), solver_backend)
+            self._relay.raise_pending()
         polish_record = None
         if self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None:
             if window_deadline is not None:
@@ -364,6 +413,8 @@ class Planner:
                 if backend_result.objective is not None and result.objective is not None:
                     result.extra["backend_objective"] = backend_result.objective
         self._verify_into(scene, result, dynamics)
+        self._relay.planner_event("window_end", result.objective, result.best_bound, result.status.value)
+        self._relay.raise_pending()
         for listener, _ in self._window_listeners:
             if listener is not None:
                 listener(scene, result, backend_result)
@@ -398,6 +449,27 @@ class Planner:
         if listener is None and before is None:
             raise TypeError("add_window_listener needs a listener, a before listener, or both")
         self._window_listeners.append((listener, before))
+
+    def add_progress_listener(self, listener: ProgressCallback) -> None:
+        """Call ``listener(progress)`` with every :class:`~modcore.progress.Progress` of this Planner's solves.
+
+        The events: ``solve_start``; per window ``window_start``, the backend's
+        ``start``, ``incumbent``, ``bound`` and ``end`` (``SolveOptions.on_progress``;
+        a backend that does not declare ``Capabilities.progress`` may fire none),
+        ``window_end``; ``solve_end``.  Each carries the stage the strategy
+        reported (:meth:`report_stage`) and the seconds since the solve began.
+        Listeners run in the solver's thread; one that raises stops the solve
+        with its exception once the backend returns.
+        """
+        self._progress_listeners.append(listener)
+
+    def report_stage(self, **stage: Any) -> None:
+        """What the strategy is doing (``window``, ``n_windows``, ``round``, ``phase``), for the progress events.
+
+        Strategies call it through :func:`modcore.progress.report_stage`; only
+        the keywords given change, None clears one.
+        """
+        self._relay.set_stage(**stage)
 
     def _probe(self, built: BuiltModel, cap: float, limit: float | None) -> tuple[BuiltModel, dict[str, Any]]:
         """``built`` with the binaries fixed that the relaxation capped at ``cap`` rules out."""

@@ -145,7 +145,7 @@ def polish(
         complete).  An infeasible QP comes back as ``infeasible`` (the side
         choices of ``x`` admit no solution), never as a success.
     """
-    options = dataclasses.replace(options or SolveOptions(), warm_start=None)
+    options = dataclasses.replace(options or SolveOptions(), warm_start=None, on_progress=None)  # a sub-solve
     start = time.perf_counter()
     x_in = np.asarray(x, float)
     choice = release_binaries(model, x_in) if release else x_in

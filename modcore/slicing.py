@@ -19,6 +19,7 @@ from modcore.costs import Costs, step_costs
 from modcore.dynamics import RobotDynamics
 from modcore.backend import Status
 from modcore.options import Configurable
+from modcore.progress import report_stage
 from modcore.result import Result
 from modcore.scene import AXES, Scene
 
@@ -174,6 +175,8 @@ def solve_in_windows(
     ``J_window`` and ``mip_gap`` of the window's own solve, and, when the
     joined result has a solution, ``J``, ``J_r``, ``J_o``: the slice's share
     of the full objective (:func:`slice_costs`; tracking terms excluded).
+    Each window is announced to the solver's progress events
+    (:func:`modcore.progress.report_stage`: ``window``, ``n_windows``).
     When a window finds none, the result has no arrays, is ``error`` if that
     window ended ``error`` and ``no_solution`` otherwise, its message names
     the window (``window k of m``), and the records end with that window's.
@@ -187,7 +190,11 @@ def solve_in_windows(
     records: list[dict[str, Any]] = []
     for index, (solved, kept, time_limit) in enumerate(windows):
         window = sub_scene(scene, solved + 1, robot_state, obstacle_states)
-        part = solver.solve_window(window, time_limit=time_limit)
+        report_stage(solver, window=index + 1, n_windows=len(windows))  # the progress events say which window
+        try:
+            part = solver.solve_window(window, time_limit=time_limit)
+        finally:
+            report_stage(solver, window=None, n_windows=None)
         records.append(
             {
                 "transitions": kept,

@@ -59,7 +59,8 @@ def complete_warm_start(
         return x, "complete"
     limit = COMPLETION_TIME_LIMIT if options.time_limit is None else min(COMPLETION_TIME_LIMIT, 0.1 * options.time_limit)
     fixed = fix_known_variables(model, x)
-    sub_options = dataclasses.replace(options, time_limit=max(limit, 0.5), warm_start=None, mip_gap=None, stop_at_objective=None)
+    sub_options = dataclasses.replace(options, time_limit=max(limit, 0.5), warm_start=None, mip_gap=None,
+                                      stop_at_objective=None, on_progress=None)  # a sub-solve: no progress of its own
     try:
         outcome = backend.solve(fixed, sub_options)
     except Exception as exc:  # noqa: BLE001 - a failed completion leaves the partial start, it is not an error

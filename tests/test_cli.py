@@ -56,7 +56,9 @@ def solved_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 @pytest.mark.solver
 def test_solve_exits_0_and_writes_json_and_plot(solved_files) -> None:  # type: ignore[no-untyped-def]
     assert solved_files["code"] == 0, solved_files["stderr"]
-    assert solved_files["stderr"] == ""
+    # stderr (not a terminal here) holds only the plain progress lines (modcore.cli.progress)
+    assert all(line.startswith("modcore progress:") for line in solved_files["stderr"].splitlines()), \
+        solved_files["stderr"]
     stdout = solved_files["stdout"]
     assert "scene 'cli': optimal" in stdout
     assert "verification passed" in stdout

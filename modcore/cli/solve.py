@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, load_scene, nonnegative_float,
                                 option_flag, output_path, positive_float, save_output)
@@ -55,6 +56,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     solve.add_argument("--plot", help="write a PNG figure here")
     solve.add_argument("--verbose", action="store_true", default=None, help="show the solver's log")
     solve.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    solve.add_argument("--progress", choices=("auto", "line", "plain", "off"), default="auto",
+                       help="progress on stderr while solving: a status line updated in place (line), plain lines "
+                            "at most one a second (plain), none (off); auto: line on a terminal, else plain")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -87,8 +91,16 @@ def run(args: argparse.Namespace) -> int:
     plot_path = output_path(args.plot, "--plot", reading, figure=True)
     if json_path is not None and plot_path is not None and json_path.resolve() == plot_path.resolve():
         raise ModcoreError(f"--plot {args.plot}: the same file as --json {args.json}")
-    planner = Planner(config)
-    result = planner.solve(scene)
+    from modcore.cli.progress import ProgressDisplay, choose_mode
+
+    progress_mode = choose_mode(args.progress, sys.stderr, args.quiet, bool(config.verbose))
+    display = None if progress_mode == "off" else ProgressDisplay(sys.stderr, progress_mode)
+    planner = Planner(config, on_progress=display)
+    try:
+        result = planner.solve(scene)
+    finally:
+        if display is not None:
+            display.close()  # the status line is cleared before the summary
     written = []
     if json_path is not None:
         written.append(save_output(json_path, lambda path: path.write_text(result.to_json() + "\n", encoding="utf-8"),

@@ -32,6 +32,11 @@ What a backend is held to, beyond the optima:
   proof takes millions of nodes the backend stops at the gap, promptly);
 - *no stale answers* -- two models with the same name and size but different
   data get their own answers;
+- *progress that can be read* -- a backend declaring ``progress`` fires
+  ``start`` first and ``end`` last (with what it returns), every value
+  finite, ``elapsed`` never decreasing, each bound at most its incumbent,
+  no incumbent below the optimum and no bound above it (so an objective on
+  a solver's own scale is caught);
 - *an undeclared feature is not mishandled* -- called directly on a model
   needing it, the backend refuses or answers correctly.
 """
@@ -140,6 +145,8 @@ def backend_checks(subject: Subject) -> list[Check]:
     if caps.binary and caps.mip_gap:
         checks.append(make_check(check_honours_mip_gap, "backend"))
     checks.append(make_check(check_size_limit_declared, "backend"))
+    if caps.progress:
+        checks.append(make_check(check_progress_events, "backend"))
     return checks
 
 
@@ -372,6 +379,72 @@ def check_reports_consistent_objective(subject: Subject) -> str:
     assert checked, ("no reference problem returned a solution with an objective, so nothing could be compared; "
                      "see check_reaches_optimum")
     return f"objective, bound, gap and status consistent on {checked} reference solves"
+
+
+PROGRESS_PROBLEM = "one_obstacle"
+"""The reference problem :func:`check_progress_events` solves (a few incumbents, a known optimum)."""
+
+
+def _progress_problems(events: list[Any], outcome: BackendResult, optimum: float | None, tol: float) -> list[str]:
+    """What is wrong with a backend's progress events (see :func:`check_progress_events`)."""
+    from modcore.progress import BACKEND_KINDS, Progress
+
+    if not events:
+        return ["no progress event was fired; call options.on_progress (modcore.progress.ProgressReporter: "
+                "start() before solving, end(outcome) after)"]
+    problems = []
+    kinds = [getattr(e, "kind", None) for e in events]
+    if not all(isinstance(e, Progress) for e in events):
+        problems.append("on_progress must be called with modcore.progress.Progress instances")
+        return problems
+    if kinds[0] != "start" or kinds.count("start") != 1:
+        problems.append(f"the first event must be the only 'start'; kinds fired: {kinds[:8]}")
+    if kinds[-1] != "end" or kinds.count("end") != 1:
+        problems.append(f"the last event must be the only 'end'; kinds fired: {kinds[-8:]}")
+    unknown = sorted({k for k in kinds if k not in BACKEND_KINDS})
+    if unknown:
+        problems.append(f"unknown kind(s) {unknown}; a backend fires {', '.join(BACKEND_KINDS)}")
+    last = 0.0
+    for i, e in enumerate(events):
+        where = f"event {i} ({e.kind} at {e.elapsed!r} s)"
+        values = {"elapsed": e.elapsed, "incumbent": e.incumbent, "bound": e.bound, "gap": e.gap}
+        bad = [f"{k} = {v!r}" for k, v in values.items()
+               if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v))]
+        if e.elapsed is None or bad:
+            problems.append(f"{where}: not finite numbers: {', '.join(bad) or 'elapsed = None'}")
+            continue
+        if e.elapsed < last - 1e-9:
+            problems.append(f"{where}: elapsed went back from {last:.6g} s")
+        last = max(last, e.elapsed)
+        if e.incumbent is not None and e.bound is not None and e.bound > e.incumbent + tol * max(1.0, abs(e.incumbent)):
+            problems.append(f"{where}: bound {e.bound:.10g} above its incumbent {e.incumbent:.10g} (a minimisation)")
+        if optimum is not None and e.incumbent is not None and e.incumbent < optimum - tol * max(1.0, abs(optimum)):
+            problems.append(f"{where}: incumbent {e.incumbent:.10g} below the optimum {optimum:.10g}: fire the "
+                            "model's objective (its constant included), not the solver's own or scaled one")
+        if optimum is not None and e.bound is not None and e.bound > optimum + tol * max(1.0, abs(optimum)):
+            problems.append(f"{where}: bound {e.bound:.10g} above the optimum {optimum:.10g}")
+    if problems or kinds[-1] != "end":
+        return problems[:6]
+    end = events[-1]
+    for name, fired, returned in (("incumbent", end.incumbent, outcome.objective), ("bound", end.bound, outcome.best_bound)):
+        if returned is not None and (fired is None or abs(fired - returned) > tol * max(1.0, abs(returned))):
+            problems.append(f"the 'end' event's {name} {fired!r} is not the returned {returned!r}; fire end(outcome)")
+    return problems
+
+
+def check_progress_events(subject: Subject) -> str:
+    """Fires well-formed progress (``Capabilities.progress``): start, end, finite values, bound <= incumbent."""
+    ref = reference_problem(PROGRESS_PROBLEM)
+    events: list[Any] = []
+    solve = _solve(subject, ref.scene, SolveOptions(time_limit=REFERENCE_TIME_LIMIT, on_progress=events.append))
+    outcome = solve.outcome
+    # without binaries the sides are fixed first: that model's optimum is the QP's (exact) answer
+    optimum = ref.objective if capabilities(subject).binary else outcome.objective
+    problems = _progress_problems(events, outcome, optimum, tolerance(subject))
+    assert not problems, f"{ref.name}: " + "; ".join(problems)
+    kinds = [e.kind for e in events]
+    return (f"{len(events)} events on {ref.name} ({kinds.count('incumbent')} incumbents, {kinds.count('bound')} "
+            f"bounds), start to end in {events[-1].elapsed:.2f} s")
 
 
 def _claims_nothing(outcome: BackendResult) -> list[str]:

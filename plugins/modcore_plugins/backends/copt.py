@@ -33,6 +33,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.progress import fires_start_and_end
 
 SIZE_LIMITED_VARIABLES = 2000
 """Variables COPT takes without a licence file."""
@@ -63,7 +64,7 @@ class CoptBackend(Backend):
     name = "copt"
     description = "COPT (Cardinal Optimizer) through coptpy (exact; without a licence file 2000 variables and rows)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
-                                lazy=False, cuts=False)
+                                lazy=False, cuts=False, progress=True)
     requires_modules = ("coptpy",)
     option_spec = {
         "size_limited": Option(bool, True, help="hold models to COPT's limits without a licence file (2000 variables "
@@ -82,6 +83,7 @@ class CoptBackend(Backend):
                 f"{SIZE_LIMITED_ROWS} rows; model {model.name!r} has {model.n_variables} variables and {rows} rows; "
                 "install a COPT licence (backend option size_limited = false) or use another backend")
 
+    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import coptpy as cp
         from coptpy import COPT

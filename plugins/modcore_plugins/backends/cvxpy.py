@@ -40,6 +40,7 @@ from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
 from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
+from modcore.progress import fires_start_and_end
 from modcore.solver_support import ipopt_option_file, scip_verdict
 
 
@@ -194,7 +195,8 @@ class CvxpyBackend(Backend):
 
     name = "cvxpy"
     description = "cvxpy with an MIQP-capable solver (SCIP by default; GUROBI, CPLEX, MOSEK, XPRESS when installed)"
-    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False, exact=True, indicator=False)
+    capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=False, exact=True, indicator=False,
+                                progress=True)
     requires_modules = ("cvxpy",)
     solve_option_spec = {  # the default route's (SCIP's) domains
         **COMMON_SOLVE_OPTIONS,
@@ -223,6 +225,7 @@ class CvxpyBackend(Backend):
                 f"(all that can: {', '.join(miqp_capable_solvers())})"
             )
 
+    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import cvxpy as cp
 

@@ -31,6 +31,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.progress import fires_start_and_end
 
 RESTRICTED_VARIABLES = 2000
 """Variables the restricted licence takes in a linear model."""
@@ -77,7 +78,7 @@ class GurobiBackend(Backend):
     name = "gurobi"
     description = "Gurobi through gurobipy (exact; the PyPI licence is restricted: 200 variables when quadratic)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
-                                lazy=False, cuts=False)
+                                lazy=False, cuts=False, progress=True)
     requires_modules = ("gurobipy",)
     option_spec = {
         "restricted_licence": Option(bool, True, help="hold models to the restricted licence of the PyPI package "
@@ -102,6 +103,7 @@ class GurobiBackend(Backend):
                 "restricted_licence = false) or another backend")
 
     # ---- solving ------------------------------------------------------------------------
+    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import gurobipy as gp
 

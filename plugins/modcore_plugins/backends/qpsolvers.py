@@ -30,6 +30,7 @@ from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.progress import fires_start_and_end
 
 TIME_LIMIT_OPTION = {
     "clarabel": "time_limit",
@@ -55,7 +56,7 @@ class QpsolversBackend(Backend):
 
     name = "qpsolvers"
     description = "convex QP (every binary fixed) through qpsolvers, run by the polish (clarabel, highs, osqp, ...)"
-    capabilities = Capabilities(binary=False, quadratic_objective=True, warm_start=False, exact=True)
+    capabilities = Capabilities(binary=False, quadratic_objective=True, warm_start=False, exact=True, progress=True)
     requires_modules = ("qpsolvers",)
     option_spec = {
         "solver": Option(str, "clarabel", help="a solver qpsolvers has here (qpsolvers.available_solvers)"),
@@ -75,6 +76,7 @@ class QpsolversBackend(Backend):
                 f"install it (e.g. pip install qpsolvers[{solver}]) or choose one of those"
             )
 
+    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import qpsolvers
 

@@ -34,6 +34,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.progress import fires_start_and_end
 from .callbacks import ProgressRecorder
 
 COMMUNITY_EDITION_LIMIT = 1000
@@ -55,7 +56,7 @@ class CplexBackend(Backend):
     name = "cplex"
     description = "IBM CPLEX through its Python API (exact; the PyPI package is the Community Edition, 1000 x 1000)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
-                                lazy=False, cuts=False)
+                                lazy=False, cuts=False, progress=True)
     requires_modules = ("cplex",)
     option_spec = {
         "size_limit": Option(int | None, None, low=1,
@@ -88,6 +89,7 @@ class CplexBackend(Backend):
                 "use a full CPLEX licence (backend option size_limit) or another backend")
 
     # ---- solving ------------------------------------------------------------------------
+    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import cplex
         from cplex.exceptions import CplexError

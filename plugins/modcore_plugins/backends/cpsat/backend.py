@@ -88,6 +88,7 @@ from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
 from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
+from modcore.progress import ProgressReporter
 
 from .pool_polish import polish_pool, until
 from .writer import (
@@ -131,7 +132,7 @@ class CpsatBackend(Backend):
     description = "OR-Tools CP-SAT on an integer grid (inner approximation), then the QP polish by qpsolvers"
     capabilities = Capabilities(
         binary=True, quadratic_objective=True, warm_start=True, exact=False, indicator=True, tolerance=DEFAULT_TOLERANCE,
-        mip_gap=False,
+        mip_gap=False, progress=True,
     )
     """``mip_gap`` is passed to CP-SAT as its relative gap on the grid, but the model's gap is taken against the
     continuous relaxation (CP-SAT's bound bounds the grid problem only), so it cannot promise to stop at it."""
@@ -168,6 +169,7 @@ class CpsatBackend(Backend):
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
+        self._progress: ProgressReporter | None = None
         grid = self.options["grid"]
         # The promise scales with the grid (instance data shadows the class's default).
         self.capabilities = dataclasses.replace(
@@ -178,8 +180,20 @@ class CpsatBackend(Backend):
 
     # ---- solve -----------------------------------------------------------------------------------
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
-        """The grid solve, polished; never worse than a complete feasible warm start (see :func:`_keep_start`)."""
-        return _keep_start(model, options.warm_start, self._solve(model, options))
+        """The grid solve, polished; never worse than a complete feasible warm start (see :func:`_keep_start`).
+
+        Progress (``options.on_progress``): each grid solution CP-SAT reports is mapped back to the model
+        and fired with the model's objective at it (never CP-SAT's integer objective, which is on the
+        grid's scale), the bound being the continuous relaxation's; the end carries the polished answer.
+        """
+        progress = ProgressReporter(options.on_progress, self.name)
+        progress.start()
+        self._progress = progress if progress.active else None
+        try:
+            quiet = dataclasses.replace(options, on_progress=None)  # the relaxation and polish fire none
+            return progress.end(_keep_start(model, options.warm_start, self._solve(model, quiet)))
+        finally:
+            self._progress = None
 
     def _solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         start = time.perf_counter()
@@ -201,6 +215,8 @@ class CpsatBackend(Backend):
             if relaxed.status is Status.OPTIMAL and relaxed.objective is not None:
                 bound = relaxed.objective - RELAXATION_SLACK * max(1.0, abs(relaxed.objective))
                 details["relaxation_bound"] = bound
+                if self._progress is not None:
+                    self._progress.bound(bound, "continuous relaxation")
         if gmap.empty.any():
             j = int(np.flatnonzero(gmap.empty)[0])
             return self._without_grid_solution(
@@ -286,7 +302,7 @@ class CpsatBackend(Backend):
             hinted = add_hints(cp, model, gmap, z, warm_start, complete_hint)
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, seconds)
-        code = solver.solve(cp)
+        code = solver.solve(cp, _incumbent_callback(model, gmap, self._progress))
         pool: list[np.ndarray] = []
         if code in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             response = solver.response_proto
@@ -430,6 +446,23 @@ class CpsatBackend(Backend):
             message=f"{why}; the continuous problem may still have solutions (outer grid model: "
             f"{solver.status_name(outcome)}); refine the grid",
         )
+
+
+def _incumbent_callback(model: MIQPModel, gmap: GridMap, progress: ProgressReporter | None) -> Any:
+    """A CP-SAT solution callback firing each grid solution as an incumbent of the model (None: no progress)."""
+    if progress is None:
+        return None
+    from ortools.sat.python import cp_model
+
+    class Incumbents(cp_model.CpSolverSolutionCallback):  # type: ignore[misc]
+        def on_solution_callback(self) -> None:
+            try:  # the model's objective at the grid point, not CP-SAT's (integer-scaled) objective
+                x = grid_point(gmap, self.response_proto.solution, model.n_variables)
+                progress.incumbent(model.objective_value(x), message="grid solution")
+            except Exception:  # noqa: BLE001 -- progress must never break the search
+                pass
+
+    return Incumbents()
 
 
 @dataclass

@@ -26,8 +26,9 @@ from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
+from modcore.progress import ProgressReporter
 from modcore.solver_support import ipopt_option_file, scip_verdict
-from .events import IncumbentTrace, RootBound
+from .events import BoundProgress, IncumbentTrace, RootBound
 
 
 def _bound(value: float) -> float | None:
@@ -40,7 +41,7 @@ class ScipBackend(Backend):
     name = "scip"
     description = "SCIP branch-and-bound through pyscipopt (exact)"
     capabilities = Capabilities(binary=True, quadratic_objective=True, warm_start=True, exact=True, indicator=True,
-                                lazy=True, cuts=True)
+                                lazy=True, cuts=True, progress=True)
     requires_modules = ("pyscipopt",)
     solve_option_spec = {
         **COMMON_SOLVE_OPTIONS,
@@ -67,13 +68,17 @@ class ScipBackend(Backend):
         import pyscipopt
 
         start = time.perf_counter()
+        progress = ProgressReporter(options.on_progress, self.name, start)
+        progress.start()
         warm_start, completion = self._completed_start(model, options)
         scip = pyscipopt.Model(model.name)
         if not options.verbose:
             scip.hideOutput()
         self._set_parameters(scip, options, start, optfile)
         root = RootBound.install(scip)
-        trace = IncumbentTrace.install(scip, start)
+        trace = IncumbentTrace.install(scip, start, progress if progress.active else None)
+        if progress.active:
+            BoundProgress.install(scip, progress)
         variables = self._add_variables(scip, model)
         self._add_rows(scip, model, variables)
         epigraphs = self._add_objective(scip, model, variables)
@@ -96,7 +101,7 @@ class ScipBackend(Backend):
             outcome.details["lazy"] = lazy.stats.as_dict()
         if completion is not None:
             outcome.details["warm_start_completion"] = completion
-        return outcome
+        return progress.end(outcome)
 
     def _completed_start(self, model: MIQPModel, options: SolveOptions) -> tuple[np.ndarray | None, str | None]:
         """The warm start, its NaN values first completed by a quick SCIP solve with the others fixed.

@@ -2,7 +2,9 @@
 
 :class:`RootBound` keeps the best dual bound seen at a solved root node
 (``BackendResult.root_bound``); :class:`IncumbentTrace` records each new
-incumbent with its time (``BackendResult.incumbents``, the anytime curve).
+incumbent with its time (``BackendResult.incumbents``, the anytime curve)
+and fires it as a progress event; :class:`BoundProgress` fires the dual
+bound as it rises (throttled by the :class:`~modcore.progress.ProgressReporter`).
 pyscipopt is imported only when a handler is installed.
 """
 
@@ -14,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_TRACE", "IncumbentTrace", "RootBound"]
+__all__ = ["MAX_TRACE", "BoundProgress", "IncumbentTrace", "RootBound"]
 
 
 def _finite_bound(value: float) -> float | None:
@@ -85,16 +87,18 @@ class IncumbentTrace:
     must never break a solve.
     """
 
-    def __init__(self, start: float) -> None:
+    def __init__(self, start: float, progress: Any = None) -> None:
         self.start = start
         self.points: list[tuple[float, float]] = []
         self.first_stage: str | None = None
+        self.progress = progress
+        """A :class:`~modcore.progress.ProgressReporter` told of each new incumbent (None: none)."""
 
     @classmethod
-    def install(cls, scip: Any, start: float) -> "IncumbentTrace":
+    def install(cls, scip: Any, start: float, progress: Any = None) -> "IncumbentTrace":
         from pyscipopt import SCIP_EVENTTYPE, Eventhdlr
 
-        recorder = cls(start)
+        recorder = cls(start, progress)
 
         class Handler(Eventhdlr):  # type: ignore[misc]
             def eventinit(self) -> None:
@@ -117,6 +121,8 @@ class IncumbentTrace:
         if math.isfinite(objective) and not self.points:
             self.first_stage = "PROBLEM"
             self.points.append((time.perf_counter() - self.start, float(objective)))
+            if self.progress is not None:
+                self.progress.incumbent(float(objective), message="warm start")
 
     def record(self, scip: Any) -> None:
         """Note the current best solution (called from the event handler)."""
@@ -130,6 +136,8 @@ class IncumbentTrace:
         if not self.points:
             self.first_stage = str(scip.getStageName())
         self.points.append((seconds, objective))
+        if self.progress is not None:
+            self.progress.incumbent(objective, _dual_bound(scip))
 
     def finish(self, scip: Any, objective: float | None, optimize_offset: float,
                warm_start: bool) -> tuple[list[tuple[float, float]], bool]:
@@ -161,6 +169,38 @@ class IncumbentTrace:
         if incumbents and objective is not None:
             incumbents[-1] = (incumbents[-1][0], float(objective))  # exactly the reported value
         return incumbents, from_start
+
+
+class BoundProgress:
+    """Fires SCIP's global dual bound into a progress reporter as nodes are solved (it throttles them)."""
+
+    @staticmethod
+    def install(scip: Any, progress: Any) -> None:
+        from pyscipopt import SCIP_EVENTTYPE, Eventhdlr
+
+        class Handler(Eventhdlr):  # type: ignore[misc]
+            # LPSOLVED too: the root's cut rounds raise the bound long before its node is solved
+            def eventinit(self) -> None:
+                self.model.catchEvent(SCIP_EVENTTYPE.NODESOLVED | SCIP_EVENTTYPE.LPSOLVED, self)
+
+            def eventexit(self) -> None:
+                self.model.dropEvent(SCIP_EVENTTYPE.NODESOLVED | SCIP_EVENTTYPE.LPSOLVED, self)
+
+            def eventexec(self, event: Any) -> None:
+                try:
+                    progress.bound(_dual_bound(self.model))
+                except Exception:  # noqa: BLE001 -- progress must never break the solve
+                    pass
+
+        scip.includeEventhdlr(Handler(), "modcore_bound_progress", "fires the dual bound as progress")
+
+
+def _dual_bound(scip: Any) -> float | None:
+    """SCIP's global dual bound in the original space (the objective's constant included); None when unknown."""
+    try:
+        return _finite_bound(scip.getDualbound())
+    except Exception:  # noqa: BLE001 -- not available at this stage
+        return None
 
 
 def _same(a: float, b: float) -> bool:

@@ -36,6 +36,7 @@ from modcore.cost_bounds import free_path_cost
 from modcore.errors import ConfigError, ModcoreError
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.progress import report_stage
 from modcore.result import Result
 from modcore.scene import Scene
 from modcore.slicing import SlicingStrategy, WindowSolver
@@ -113,6 +114,7 @@ class CappedExact(SlicingStrategy):
         start = time.perf_counter()
         warm, record = self._incumbent(scene, m, solver)
         if not warm.has_solution:
+            report_stage(solver, round=None, phase="exact solve (no incumbent)")
             exact = solver.solve_window(scene, time_limit=_remaining(solver.time_limit, start))
             rounds: list[dict[str, object]] = []
         elif self.options["incumbent_encoding"]:
@@ -134,11 +136,13 @@ class CappedExact(SlicingStrategy):
         if source in ("uniform", "both"):
             share = None if limit is None else limit * self.options["warm_share"]
             uniform = self._uniform()
+            report_stage(solver, round=None, phase=f"incumbent pass: uniform m={m}")
             warm = uniform.run(scene, m, _WithEncoding(solver, None, time_limit=share))
             used = m
             if not warm.has_solution and 2 * m <= scene.horizon - 1:
                 # A window found nothing in its time: shorter windows are easier (half the share again).
                 used = 2 * m
+                report_stage(solver, phase=f"incumbent pass: uniform m={used}")
                 warm = uniform.run(scene, used, _WithEncoding(solver, None, None if share is None else share / 2))
             record.update(slices=used, uniform_status=warm.status.value, uniform_objective=warm.objective,
                           uniform_seconds=round(time.perf_counter() - start, 3))
@@ -146,6 +150,7 @@ class CappedExact(SlicingStrategy):
             began = time.perf_counter()
             share = limit * self.options["cpsat_share"] if limit is not None else CPSAT_DEFAULT_SECONDS
             hint = warm if warm is not None and warm.has_solution else None
+            report_stage(solver, phase="incumbent pass: cpsat")
             cp = solver.solve_window(scene, time_limit=share, warm_start=hint, backend="cpsat")
             record.update(cpsat_status=cp.status.value, cpsat_objective=cp.objective,
                           cpsat_seconds=round(time.perf_counter() - began, 3))
@@ -195,6 +200,8 @@ class CappedExact(SlicingStrategy):
             if cap is not None and self.options["recap"] > 0 and len(rounds) + 1 < self.options["max_rounds"]:
                 stop = free + (1.0 - self.options["recap"]) * (cap - free)
             began = time.perf_counter()
+            report_stage(solver, round=len(rounds) + 1, phase="exact solve" + (
+                "" if cap is None else f" capped at J = {cap:.6g}") + ("" if stop is None else f", re-cap at {stop:.6g}"))
             exact = solver.solve_window(
                 scene, time_limit=_remaining(solver.time_limit, start), warm_start=incumbent,
                 objective_cap=cap, stop_at_objective=stop, **({"probe": True} if self.options["probe"] else {}),
