@@ -71,6 +71,11 @@ def _show(registry, name: str, kind: str | None) -> int:  # type: ignore[no-unty
         fields = (("kind", entry.kind), ("name", entry.name), ("plugin", entry.source), ("status", _status(entry)),
                   ("class", f"{entry.cls.__module__}.{entry.cls.__qualname__}"),
                   ("description", getattr(entry.cls, "description", "")))
+        if entry.kind == "encoding":  # what scenes it takes (docs/scene-format.md)
+            from modcore.encoding import SHAPES
+
+            fields += (("shapes", ", ".join(s for s in SHAPES if s in getattr(entry.cls, "shapes", ()))),
+                       ("contacts", "yes" if getattr(entry.cls, "contacts", False) else "no"))
         for label, value in fields:
             print(f"{label:<12} {value}")
         lines = options_table(entry.cls, indent="  ", empty=False)
