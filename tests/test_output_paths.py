@@ -257,3 +257,16 @@ def test_a_result_of_the_cli_is_json_with_the_spec_keys(work: Path, solves: list
     run(["solve", str(work / "scene.toml"), "--json", "r.json", "--quiet"])
     data = json.loads((work / "cwd" / "r.json").read_text())
     assert {"scene", "status", "objective", "displacements", "tau"} <= set(data)
+
+
+def test_bench_figures_that_cannot_be_written_are_one_line_and_name_the_store(work: Path,
+                                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    import modcore.bench.figures as figures
+
+    def full_disk(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(figures, "write_figures", full_disk)
+    code, _, stderr = run(["bench", "--report-only", "--store", str(work / "runs.db"), "--figures", str(work / "figs")])
+    assert code == 2 and len(stderr.strip().splitlines()) == 1, stderr
+    assert "No space left on device" in stderr and f"every run is in {work / 'runs.db'}" in stderr

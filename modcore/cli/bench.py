@@ -118,8 +118,13 @@ def run(args: argparse.Namespace) -> int:
         if args.figures:
             from modcore.bench.figures import write_figures
 
-            for path in write_figures(rows, args.figures, all_rows):
-                print(f"figure written to {path}")
+            try:
+                for path in write_figures(rows, args.figures, all_rows):
+                    print(f"figure written to {path}")
+            except OSError as exc:  # each figure is whole or absent (atomic); the runs are safe in the store
+                raise ModcoreError(f"--figures {args.figures}: a figure could not be written ({type(exc).__name__}: "
+                                   f"{exc.strerror or exc}); every run is in {args.store}: "
+                                   f"modcore bench --report-only --store {args.store} --figures DIR") from None
     return EXIT_NO_SOLUTION if failed else EXIT_SOLVED
 
 
