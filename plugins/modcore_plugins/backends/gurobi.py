@@ -31,7 +31,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
-from modcore.progress import fires_start_and_end
+from modcore.progress import ProgressReporter
 
 RESTRICTED_VARIABLES = 2000
 """Variables the restricted licence takes in a linear model."""
@@ -103,7 +103,6 @@ class GurobiBackend(Backend):
                 "restricted_licence = false) or another backend")
 
     # ---- solving ------------------------------------------------------------------------
-    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import gurobipy as gp
 
@@ -111,6 +110,8 @@ class GurobiBackend(Backend):
         refusal = self.size_refusal(model)
         if refusal is not None:
             raise PluginError(f"backend 'gurobi': {refusal}")
+        progress = ProgressReporter(options.on_progress, self.name, start)
+        progress.start()
         env = None
         try:
             env = gp.Env(empty=True)
@@ -122,22 +123,22 @@ class GurobiBackend(Backend):
             self._add_rows(grb, model, x)
             self._add_objective(grb, model, x)
             self._add_warm_start(model, x, options.warm_start)
-            trace = _Trace(start)
+            trace = _Trace(start, progress if progress.active else None)
             if options.time_limit is not None:
                 grb.Params.TimeLimit = max(0.01, options.time_limit - (time.perf_counter() - start))
             grb.optimize(trace if model.n_binaries else None)
             if grb.Status == gp.GRB.INF_OR_UNBD and grb.SolCount == 0:
                 grb.Params.DualReductions = 0  # presolve could not tell: solve again to know which
                 grb.optimize(trace if model.n_binaries else None)
-            return self._outcome(grb, model, x, start, trace, options.warm_start)
+            return progress.end(self._outcome(grb, model, x, start, trace, options.warm_start))
         except gp.GurobiError as exc:
             if exc.errno in LICENCE_ERRORS:
                 size = gurobi_size(model)
                 raise PluginError(f"backend 'gurobi': Gurobi refused model {model.name!r} ({size.variables} "
                                   f"variables, {size.rows} rows): {LICENCE_ERRORS[exc.errno]} (error {exc.errno}: "
                                   f"{exc}); a full Gurobi licence lifts it") from None
-            return BackendResult(Status.ERROR, wall_seconds=time.perf_counter() - start,
-                                 message=f"Gurobi error {exc.errno}: {exc}")
+            return progress.end(BackendResult(Status.ERROR, wall_seconds=time.perf_counter() - start,
+                                              message=f"Gurobi error {exc.errno}: {exc}"))
         finally:
             if env is not None:
                 env.dispose()
@@ -292,10 +293,11 @@ def _bounded(model: MIQPModel) -> bool:
 
 
 class _Trace:
-    """Gurobi's callback: each new incumbent with its time, and the best bound while at the root node."""
+    """Gurobi's callback: each new incumbent with its time, the best bound while at the root node, both as progress."""
 
-    def __init__(self, start: float) -> None:
+    def __init__(self, start: float, progress: Any = None) -> None:
         self.start = start
+        self.progress = progress
         self.points: list[tuple[float, float]] = []
         self.root_bound: float | None = None
         self._lock = threading.Lock()
@@ -314,6 +316,11 @@ class _Trace:
             with self._lock:
                 if math.isfinite(objective) and (not self.points or objective < self.points[-1][1]):
                     self.points.append((time.perf_counter() - self.start, objective))
+                    if self.progress is not None:
+                        self.progress.incumbent(objective, float(grb.cbGet(GRB.Callback.MIPSOL_OBJBND)))
+        elif where == GRB.Callback.MIP and self.progress is not None:
+            with self._lock:
+                self.progress.bound(float(grb.cbGet(GRB.Callback.MIP_OBJBND)))
         elif where == GRB.Callback.MIPNODE and grb.cbGet(GRB.Callback.MIPNODE_NODCNT) == 0:
             bound = float(grb.cbGet(GRB.Callback.MIPNODE_OBJBND))
             with self._lock:

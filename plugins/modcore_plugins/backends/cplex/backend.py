@@ -34,7 +34,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
-from modcore.progress import fires_start_and_end
+from modcore.progress import ProgressReporter
 from .callbacks import ProgressRecorder
 
 COMMUNITY_EDITION_LIMIT = 1000
@@ -89,7 +89,6 @@ class CplexBackend(Backend):
                 "use a full CPLEX licence (backend option size_limit) or another backend")
 
     # ---- solving ------------------------------------------------------------------------
-    @fires_start_and_end  # progress: start and end (modcore.progress)
     def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
         import cplex
         from cplex.exceptions import CplexError
@@ -98,6 +97,8 @@ class CplexBackend(Backend):
         refusal = self.size_refusal(model)
         if refusal is not None:
             raise PluginError(f"backend 'cplex': {refusal}")
+        progress = ProgressReporter(options.on_progress, self.name, start)
+        progress.start()
         warm_start, completion = self._completed_start(model, options)
         problem = cplex.Cplex()
         try:
@@ -106,7 +107,8 @@ class CplexBackend(Backend):
             self._add_variables(problem, model)
             self._add_rows(problem, model)
             self._add_objective(problem, model)
-            recorder = ProgressRecorder.install(problem, start, options.stop_at_objective, model.n_binaries > 0)
+            recorder = ProgressRecorder.install(problem, start, options.stop_at_objective, model.n_binaries > 0,
+                                                progress if progress.active else None)
             start_objective = self._add_warm_start(problem, model, warm_start, recorder)
             if options.time_limit is not None:
                 problem.parameters.timelimit.set(max(0.01, options.time_limit - (time.perf_counter() - start)))
@@ -122,8 +124,8 @@ class CplexBackend(Backend):
                 raise PluginError(f"backend 'cplex': CPLEX refused model {model.name!r} ({size.variables} variables, "
                                   f"{size.rows} rows) under its licence: {_error_text(exc)}; the Community Edition "
                                   f"takes at most {COMMUNITY_EDITION_LIMIT} variables and rows") from None
-            return BackendResult(Status.ERROR, wall_seconds=time.perf_counter() - start,
-                                 message=f"CPLEX error: {_error_text(exc)}")
+            return progress.end(BackendResult(Status.ERROR, wall_seconds=time.perf_counter() - start,
+                                              message=f"CPLEX error: {_error_text(exc)}"))
         outcome.root_bound = _root_bound(recorder.root_bound, outcome)
         outcome.incumbents = recorder.trace(outcome.objective, solved_at - start)
         outcome.details["stopped_at_objective"] = recorder.stopped_at_objective
@@ -131,7 +133,7 @@ class CplexBackend(Backend):
             outcome.details["warm_start_completion"] = completion
         problem.end()
         outcome.wall_seconds = time.perf_counter() - start
-        return outcome
+        return progress.end(outcome)
 
     def _completed_start(self, model: MIQPModel, options: SolveOptions) -> tuple[np.ndarray | None, str | None]:
         """The warm start, its NaN values first completed with the others fixed (as the planner does)."""

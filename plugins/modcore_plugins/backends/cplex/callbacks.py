@@ -4,7 +4,9 @@ One callback in CPLEX's *global progress* context (called whenever the
 global state of the search changes: a new incumbent, a better bound, nodes
 processed) records each improving incumbent with its time
 (``BackendResult.incumbents``), the best bound proven while the search was
-still at the root node (``BackendResult.root_bound``), and aborts the solve
+still at the root node (``BackendResult.root_bound``), fires both as
+progress events (:class:`~modcore.progress.ProgressReporter`, when the solve
+has a listener), and aborts the solve
 once an incumbent reaches ``SolveOptions.stop_at_objective``.  Only this
 context is used: it observes the search and changes nothing in it (a
 candidate or relaxation callback would make CPLEX turn reductions off).
@@ -40,25 +42,29 @@ class ProgressRecorder:
         ``time.perf_counter()`` at the start of the backend's solve: the trace's times count from it.
     stop_at
         Abort once an incumbent is at most this (``SolveOptions.stop_at_objective``); None: never.
+    progress
+        A :class:`~modcore.progress.ProgressReporter` told of each new incumbent and of the bound; None: none.
     """
 
-    def __init__(self, start: float, stop_at: float | None = None) -> None:
+    def __init__(self, start: float, stop_at: float | None = None, progress: Any = None) -> None:
         self.start = start
         self.stop_at = stop_at
+        self.progress = progress
         self.points: list[tuple[float, float]] = []
         self.root_bound: float | None = None
         self.stopped_at_objective = False
         self._lock = threading.Lock()
 
     @classmethod
-    def install(cls, problem: Any, start: float, stop_at: float | None = None, mip: bool = True) -> "ProgressRecorder":
+    def install(cls, problem: Any, start: float, stop_at: float | None = None, mip: bool = True,
+                progress: Any = None) -> "ProgressRecorder":
         """A recorder registered on the ``cplex.Cplex`` problem for the global progress context.
 
         CPLEX calls it in a branch and bound only (a continuous QP refuses a
         generic callback, error 1811): for a model without binaries the
         recorder is returned unregistered and the trace is the final point.
         """
-        recorder = cls(start, stop_at)
+        recorder = cls(start, stop_at, progress)
         if mip:
             from cplex.callbacks import Context
 
@@ -77,16 +83,20 @@ class ProgressRecorder:
 
         seconds = time.perf_counter() - self.start
         with self._lock:
+            bound = _finite(context.get_double_info(Context.info.best_bound))
             if context.get_long_info(Context.info.node_count) == 0:
-                bound = _finite(context.get_double_info(Context.info.best_bound))
                 if bound is not None and (self.root_bound is None or bound > self.root_bound):
                     self.root_bound = bound
+            if self.progress is not None:
+                self.progress.bound(bound)
             if not context.get_int_info(Context.info.feasible):
                 return
             objective = _finite(context.get_incumbent_objective())
             if objective is None or (self.points and objective >= self.points[-1][1]):
                 return
             self.points.append((seconds, objective))
+            if self.progress is not None:
+                self.progress.incumbent(objective, bound)
             if self.stop_at is not None and objective <= self.stop_at:
                 self.stopped_at_objective = True
                 context.abort()
