@@ -344,9 +344,9 @@ def test_installed_script_solves_and_refuses_bad_input(tmp_path: Path) -> None:
     assert done.returncode == 2
     assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
 
-    done = _script("solve", str(scene), "--backend", "gurobi")
+    done = _script("solve", str(scene), "--backend", "baron")
     assert done.returncode == 2
-    assert_one_line_error(done.stderr, "backend 'gurobi' not found; installed: ", "scip")
+    assert_one_line_error(done.stderr, "backend 'baron' not found; installed: ", "scip")
 
 
 def test_a_closed_pipe_is_not_a_traceback() -> None:
