@@ -78,12 +78,14 @@ def results_figure(scene: Scene, results: Sequence[Result], titles: Sequence[str
     return figure
 
 
-def add_legend(figure: Any, axes: Sequence[Any], **where: Any) -> Any:
-    """One legend for ``axes`` (every label once, in drawing order) beside them; the legend."""
+def add_legend(figure: Any, axes: Sequence[Any], extra: Sequence[tuple[Any, str]] = (), **where: Any) -> Any:
+    """One legend for ``axes`` (every label once, in drawing order, then ``extra``'s) below them; the legend."""
     handles: dict[str, Any] = {}
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, handle)
+    for handle, label in extra:
+        handles.setdefault(label, handle)
     options = {"loc": "outside lower center", "fontsize": 7, "frameon": True, "ncols": min(4, max(len(handles), 1))}
     options.update(where)
     return figure.legend(list(handles.values()), list(handles.keys()), **options)
@@ -128,12 +130,13 @@ def slice_boundaries(result: Result) -> list[int]:
 
 def draw_result(ax, scene: Scene, result: Result, title: str | None = None, *,  # type: ignore[no-untyped-def]
                 moved_threshold: float = DEFAULT_MOVED_THRESHOLD, snapshots: bool = True,
-                legend: bool = False) -> None:
+                legend: bool = False, names: bool = True) -> None:
     """Draw ``result`` on matplotlib axes ``ax``, each kind of mark labelled once for a legend.
 
     ``snapshots`` draws each moving obstacle's outline at the steps it moves,
     coloured by time; ``legend`` adds a legend inside ``ax`` (the figure
-    functions put one beside the panels instead).
+    functions put one beside the panels instead); ``names`` writes each
+    obstacle's name and the steps it moves in (off for crowded small panels).
     """
     from matplotlib import colormaps
     from matplotlib.patches import FancyArrowPatch, Polygon, Rectangle
@@ -165,8 +168,9 @@ def draw_result(ax, scene: Scene, result: Result, title: str | None = None, *,  
         ax.add_patch(Polygon(outline + (x, y), closed=True, fc=COLOURS["fixed"] if fixed else COLOURS["start"],
                              ec="black", lw=0.6, alpha=0.9, zorder=2,
                              label=once("fixed obstacle" if fixed else "obstacle at start")))
-        ax.text(x, y, obstacle.name, ha="center", va="center", fontsize=7, zorder=8,
-                color="white" if fixed else "black")
+        if names:
+            ax.text(x, y, obstacle.name, ha="center", va="center", fontsize=7, zorder=8,
+                    color="white" if fixed else "black")
         if result.obstacles is None or obstacle.name not in result.obstacles:
             continue
         states = np.asarray(result.obstacles[obstacle.name], float)
@@ -178,17 +182,19 @@ def draw_result(ax, scene: Scene, result: Result, title: str | None = None, *,  
             drawn = states[0, :2]
             spacing = max(moved_threshold, 0.2 * float(np.ptp(outline[:, 0])))
             for k in range(1, len(states) - 1):
-                if float(np.hypot(*(states[k, :2] - drawn))) >= spacing and float(np.hypot(*(end - states[k, :2]))) >= spacing:
-                    ax.add_patch(Polygon(outline + states[k, :2], closed=True, fill=False, ec=time_colour(k), lw=0.9,
+                here = states[k, :2]
+                if float(np.hypot(*(here - drawn))) >= spacing and float(np.hypot(*(end - here))) >= spacing:
+                    ax.add_patch(Polygon(outline + here, closed=True, fill=False, ec=time_colour(k), lw=0.9,
                                          alpha=0.8, zorder=3, label=once("obstacle while moving (colour: step)")))
-                    drawn = states[k, :2]
+                    drawn = here
         ax.add_patch(Polygon(outline + end, closed=True, fc=COLOURS["end"], ec=COLOURS["end_edge"], lw=0.6, alpha=0.6,
                              zorder=3, label=once(f"obstacle at end (moved > {threshold_text})")))
         ax.add_patch(FancyArrowPatch((x, y), (end[0], end[1]), arrowstyle="-|>", mutation_scale=10,
                                      color=COLOURS["end_edge"], lw=1.0, zorder=4, label=once("displacement")))
         first, last = moving
-        ax.text(end[0], end[1], f"{obstacle.name}\nsteps {first}-{last}" if first != last else f"{obstacle.name}\nstep {first}",
-                ha="center", va="center", fontsize=6, color="black", zorder=8)
+        if names:
+            when = f"steps {first}-{last}" if first != last else f"step {first}"
+            ax.text(end[0], end[1], f"{obstacle.name}\n{when}", ha="center", va="center", fontsize=6, zorder=8)
     if result.robot is not None:
         path_xy = np.asarray(result.robot)[:, :2]
         footprint = footprint_outline(scene)
