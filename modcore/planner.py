@@ -50,6 +50,7 @@ from modcore.errors import CapabilityError, ModcoreError, PluginError, SceneErro
 from modcore.formulation import BuiltModel, build_model
 from modcore.input_limits import check_model_size, estimated_build_seconds
 from modcore.options import check_solve_options, solve_option_spec
+from modcore.geometry_check import check_geometry
 from modcore.plugin import PluginRegistry, default_registry
 from modcore.polish import keep_better, polish
 from modcore.progress import ProgressCallback, ProgressRelay
@@ -557,9 +558,12 @@ class Planner:
             return
         report = verify(scene, result, dynamics)
         result.verification = report.to_dict()
-        if not report.ok:
+        geometry = check_geometry(scene, result, dynamics.position_indices, report.tolerance)
+        result.extra["geometry"] = geometry.to_dict()
+        failures = report.failures + ["geometry: " + failure for failure in geometry.failures]
+        if failures:
             result.status = Status.ERROR
-            result.message = "solution rejected by the verifier: " + "; ".join(report.failures)
+            result.message = "solution rejected by the verifier: " + "; ".join(failures)
             result.drop_solution()
 
 
