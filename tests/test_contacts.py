@@ -86,3 +86,17 @@ def test_a_rigid_group_moves_with_one_velocity() -> None:
     no_group = _built(scene.replace(obstacles=tuple(o.__class__(**{**o.__dict__, "group": None})
                                                     for o in scene.obstacles))).model
     assert "obstacle_group" not in no_group.row_groups
+
+
+@pytest.mark.solver
+def test_the_group_reference_is_solved_to_its_optimum_with_the_group_intact() -> None:
+    """``contacts_group`` through the Planner (bigm-tight): the enumeration's J*, both halves moved alike."""
+    from modcore.config import SolveConfig
+    from modcore.planner import Planner
+
+    ref = reference_problem("contacts_group")
+    result = Planner(SolveConfig(encoding="bigm-tight", time_limit=60)).solve(ref.scene)
+    assert result.status.value == "optimal", result.message
+    assert result.objective == pytest.approx(ref.objective, rel=1e-4)
+    a1, a2 = (np.asarray(result.obstacles[n])[:, :2] for n in ("A1", "A2"))
+    assert np.allclose(a2 - a1, a2[0] - a1[0], atol=1e-6)  # rigid: the same displacement at every step

@@ -1,7 +1,7 @@
 """The shape, contact and continuous-safety references, recomputed, and the enumeration's geometry cross-checked.
 
 Every optimum stored for :data:`SHAPE_PROBLEMS`, :data:`CONTACT_PROBLEMS` and
-:data:`CONTINUOUS_PROBLEMS` is derived again by the enumeration (its own
+:data:`GROUP_PROBLEMS` and :data:`CONTINUOUS_PROBLEMS` is derived again by the enumeration (its own
 half-planes and convex hull, no shapely, no ``modcore.encodings``); the
 numbers the docstrings quote for the wrong models (a rectangle as a square
 of ``max`` or ``min``, a polygon as its box, contacts off, no group, no
@@ -24,10 +24,10 @@ from modcore.scene import ObstacleSpec
 from modcore.shapes import minkowski_outline, separation_sides
 from modcore.testing import enumerate_optimum, reference_problem
 from modcore.testing.enumeration import convex_hull, minkowski_sides
-from modcore.testing.references import CONTACT_PROBLEMS, CONTINUOUS_PROBLEMS, SHAPE_PROBLEMS
+from modcore.testing.references import CONTACT_PROBLEMS, CONTINUOUS_PROBLEMS, GROUP_PROBLEMS, SHAPE_PROBLEMS
 from modcore.verify import verify
 
-NEW_PROBLEMS = sorted({*SHAPE_PROBLEMS, *CONTACT_PROBLEMS, *CONTINUOUS_PROBLEMS})
+NEW_PROBLEMS = sorted({*SHAPE_PROBLEMS, *CONTACT_PROBLEMS, *GROUP_PROBLEMS, *CONTINUOUS_PROBLEMS})
 
 
 @pytest.mark.parametrize("name", NEW_PROBLEMS)

@@ -501,9 +501,14 @@ SHAPE_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
 
 CONTACT_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
     "contacts_push": contacts_push,
+}
+"""Problems with ``obstacle_contacts``: an encoding that takes contacts must find the optimum."""
+
+GROUP_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
     "contacts_group": contacts_group,
 }
-"""Problems with ``obstacle_contacts`` (and a rigid group): an encoding that takes contacts must find the optimum."""
+"""Problems with a rigid group: the model's (``modcore.formulation``'s rows, not an encoding's), so solved by the
+model's own tests (``tests/test_contacts.py``) rather than per encoding."""
 
 CONTINUOUS_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
     "continuous_corner": continuous_corner,
@@ -511,7 +516,7 @@ CONTINUOUS_PROBLEMS: dict[str, Callable[[], ReferenceProblem]] = {
 """Problems with ``continuous_safety``: every encoding (the planner adds the segment-safe rows) finds the optimum."""
 
 _ALL_PROBLEMS = (REFERENCE_PROBLEMS, ONE_OBSTACLE_PROBLEMS, ENCODING_PROBLEMS, SHAPE_PROBLEMS, CONTACT_PROBLEMS,
-                 CONTINUOUS_PROBLEMS)
+                 GROUP_PROBLEMS, CONTINUOUS_PROBLEMS)
 
 
 def reference_problem(name: str) -> ReferenceProblem:

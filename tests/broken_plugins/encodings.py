@@ -595,13 +595,12 @@ class IgnoresContactsEncoding(TightBigMEncoding):
     """Declares ``contacts`` but separates only the robot's pairs: a pushed box passes through the fixed one.
 
     On ``contacts_push`` A is pushed down into B (J = 1.5970255 below
-    J* = 2.1747135), and on ``contacts_group`` the group likewise:
-    ``check_contact_reference`` fails on both.
+    J* = 2.1747135, A and B overlapping by 0.05 m): ``check_contact_reference`` fails.
     """
 
     name = "broken_ignores_contacts"
     description = "broken on purpose: obstacle contacts declared but not separated"
-    must_fail = ("check_contact_reference[contacts_push]", "check_contact_reference[contacts_group]")
+    must_fail = "check_contact_reference[contacts_push]"
     shapes = frozenset({"square", "rectangle", "polygon"})
 
     def encode(self, model: MIQPModel, context: CollisionContext) -> EncodingReport:
