@@ -72,6 +72,9 @@ __all__ = [
 ROBOT = "robot"
 """The name the robot goes by in a :class:`Clearance`."""
 
+NEAR = 1.0
+"""Obstacle pairs whose bounding boxes stay farther apart than this (m) at every step are not measured."""
+
 
 @dataclass(frozen=True)
 class Clearance:
@@ -393,11 +396,12 @@ def _pair_checks(report: GeometryReport, scene: Scene, obstacles_xy: np.ndarray,
         return
     first = np.array([p[0] for p in pairs])
     second = np.array([p[1] for p in pairs])
-    regions = np.array([minkowski_difference(outlines[i], outlines[j]) for i, j in pairs], dtype=object)
-    # Cheap, exact-enough pre-filter: pairs whose bounding boxes stay apart by more than 1 m at every step.
+    # Pre-filter: a pair whose bounding boxes stay more than NEAR apart at every step cannot meet (not reported).
     extent = np.array([np.max(np.abs(o), axis=0) for o in outlines])  # half sizes of the bounding boxes
     gap = np.abs(obstacles_xy[second] - obstacles_xy[first]) - (extent[first] + extent[second])[:, None, :]
-    near = np.min(np.max(gap, axis=2), axis=1) <= 1.0
+    near = np.min(np.max(gap, axis=2), axis=1) <= NEAR
+    regions = np.empty(len(pairs), dtype=object)
+    regions[near] = [minkowski_difference(outlines[i], outlines[j]) for i, j in zip(first[near], second[near])]
     clearances = np.full(obstacles_xy[first].shape[:2], np.inf)
     if near.any():
         relative = obstacles_xy[second[near]] - obstacles_xy[first[near]]  # (P, T, 2): o_j - o_i
