@@ -118,11 +118,15 @@ class SideReach:
     Attributes
     ----------
     s_min, s_max
-        Smallest and largest ``s_j``, shape ``(n, S, 4)``.
+        Smallest and largest ``s_j``, shape ``(n, S, K)``: ``n`` pairs (the
+        obstacles, then any contact pairs), ``K`` sides (4 for squares and
+        rectangles); ``-inf`` for a side a pair does not have.
     separation
-        ``R`` of each entry, broadcast to ``(n, S, 4)``.
+        ``c_j`` (``R`` for a square) of each entry, broadcast to ``(n, S, K)``.
     steps
         The steps the second axis refers to, shape ``(S,)``.
+    present
+        ``(n, S, K)``: the sides each pair has; None when every pair has all ``K``.
     """
 
     s_min: np.ndarray
