@@ -9,6 +9,8 @@ every :data:`HEARTBEAT_SECONDS` while Python runs (a solver that holds the
 GIL silences it: the parent keeps its own clock), ``{"event": "phase", ...}``
 as each window starts, ``{"event": "window", ...}`` after each
 window of a sliced solve (its status and objective: the incumbent so far),
+``{"event": "progress", ...}`` for each of the Planner's progress events (a
+row of the store's ``progress`` table, :func:`modcore.bench.store.progress_row`),
 and finally ``{"event": "record", "record": {...}}``.
 """
 
@@ -28,6 +30,7 @@ from typing import Any, Callable
 from modcore.backend import BackendResult
 from modcore.bench.machine import machine_info
 from modcore.bench.matrix import Cell, load_cell_scene
+from modcore.bench.store import progress_row
 from modcore.planner import Planner
 from modcore.result import Result
 from modcore.scene import Scene
@@ -75,6 +78,7 @@ def run_cell(cell_data: dict[str, Any], send: Callable[[dict[str, Any]], None]) 
         planner = Planner(config)
         reporter = _WindowReporter(config.slices, state, send)
         planner.add_window_listener(reporter.finished, before=reporter.started)
+        planner.add_progress_listener(lambda event: send({"event": "progress", **progress_row(event)}))
         for module in type(planner.backend).requires_modules:  # import the solver before the clock starts
             importlib.import_module(module)
         state["phase"] = "solving"

@@ -53,8 +53,8 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
                  command: Sequence[str] | None = None) -> dict[str, Any]:
     """Run one cell (``Cell.to_dict()``) in a child process; return its record, whatever happens.
 
-    ``on_message`` receives the child's heartbeat and window messages as they
-    come.  Safe to call from threads and from Dask workers (it uses
+    ``on_message`` receives the child's heartbeat, window and progress messages as they
+    come; the progress rows are also the record's ``"progress"`` (kept for a killed or crashed run too).  Safe to call from threads and from Dask workers (it uses
     ``subprocess``, not ``multiprocessing``, so a daemonic worker may call it).
     ``command`` replaces :data:`CHILD_COMMAND`.
     """
@@ -70,6 +70,7 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
         with _LIVE_LOCK:
             _LIVE.add(proc)
         record: dict[str, Any] | None = None
+        progress: list[dict[str, Any]] = []
 
         def read() -> None:
             nonlocal record
@@ -81,7 +82,10 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
                     continue
                 if message.get("event") == "record":
                     record = message["record"]
-                elif on_message is not None:
+                    continue
+                if message.get("event") == "progress":
+                    progress.append({k: v for k, v in message.items() if k != "event"})
+                if on_message is not None:
                     on_message(message)
 
         reader = threading.Thread(target=read, daemon=True)
@@ -114,6 +118,7 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
         cpu = None if rusage is None else rusage.ru_utime + rusage.ru_stime
         if record is not None and not killed:
             record.setdefault("elapsed_seconds", elapsed)
+            record.setdefault("progress", progress)
             return record
         errors.seek(0)
         tail = errors.read().decode("utf-8", "replace")[-STDERR_TAIL:].strip()
@@ -126,7 +131,7 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
     if tail:
         message += "; stderr: " + tail.replace("\n", " | ")[-STDERR_TAIL:]
     return {"status": status, "message": message, "wall_seconds": elapsed, "cpu_seconds": cpu,
-            "elapsed_seconds": elapsed}
+            "elapsed_seconds": elapsed, "progress": progress}
 
 
 def _kill_group(proc: subprocess.Popen) -> None:  # type: ignore[type-arg]
@@ -170,6 +175,13 @@ class Progress:
             return
         if message.get("event") in ("heartbeat", "phase"):
             run.phase = message.get("phase", run.phase)
+        elif message.get("event") == "progress" and message.get("kind") in ("incumbent", "bound"):
+            where = (f"window {message['window']}/{message.get('n_windows')} " if message.get("window") else "") \
+                + (f"round {message['round']} " if message.get("round") else "")
+            inc, bound, gap = message.get("incumbent"), message.get("bound"), message.get("gap")
+            run.incumbent = (where + (f"J {inc:.5g}" if inc is not None else "no incumbent")
+                             + (f", bound {bound:.5g}" if bound is not None else "")
+                             + (f", gap {100 * gap:.2f} %" if gap is not None else "") + f" at {message['seconds']:.1f} s")
         elif message.get("event") == "window":
             obj = message.get("objective")
             bound = message.get("best_bound")

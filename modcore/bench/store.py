@@ -11,7 +11,18 @@ JSON, for figures).  The anytime fields of the solve that gave the answer
 ``incumbents`` as JSON, :func:`stored_incumbents`), ``verified``, the answer's
 ``build_seconds``, the child's ``elapsed_seconds`` and the configuration's
 name are columns too; a store written before they existed gains them
-(empty) when opened.  A re-run of a matrix skips cells that have a finished
+(empty) when opened.
+
+Table ``progress`` holds the anytime curve of every run as the Planner
+reported it (:class:`modcore.progress.Progress`): one row per ``(run_id,
+seconds)`` with ``kind``, ``incumbent``, ``bound``, ``gap`` and the
+``window``/``n_windows``/``round`` the strategy was in, ``seconds`` counted
+from the start of the run's whole solve (:data:`PROGRESS_COLUMNS`).  It is
+laid out as OMPL's Planner Arena draws its progress plots: ``SELECT seconds,
+incumbent, bound FROM progress WHERE run_id = ? ORDER BY seconds`` is one
+run's curve (:meth:`Store.progress_rows`).  A sliced run's incumbents are
+its windows' (``window`` says which); ``kind = 'solve_end'`` is the joined
+answer.  A killed or crashed run keeps the rows it sent before it died.  A re-run of a matrix skips cells that have a finished
 row (:data:`FINISHED`); reports recompute ``epsilon`` from the whole store.
 """
 
@@ -54,6 +65,23 @@ CSV_COLUMNS = tuple(c for c in COLUMNS if c not in ("result", "scene_toml"))
 """Columns written by :meth:`Store.export_csv` (the trajectory blob and scene text are left out)."""
 
 
+PROGRESS_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("seconds", "REAL"), ("kind", "TEXT"), ("incumbent", "REAL"), ("bound", "REAL"), ("gap", "REAL"),
+    ("window", "INTEGER"), ("n_windows", "INTEGER"), ("round", "INTEGER"), ("source", "TEXT"),
+)
+"""Columns of table ``progress`` beside ``run_id`` (the ``runs`` row): one Progress event each."""
+
+MAX_PROGRESS_ROWS = 5000
+"""At most this many progress rows are kept per run (the first, the last and evenly spaced ones between)."""
+
+
+def progress_row(event: Any) -> dict[str, Any]:
+    """A :class:`modcore.progress.Progress` as a row of table ``progress`` (``seconds`` its ``elapsed``)."""
+    return {"seconds": round(float(event.elapsed), 6), "kind": event.kind, "incumbent": event.incumbent,
+            "bound": event.bound, "gap": event.gap, "window": event.window, "n_windows": event.n_windows,
+            "round": event.round, "source": event.source}
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
@@ -71,6 +99,9 @@ class Store:
         with self.db:
             self.db.execute(f"CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY AUTOINCREMENT, {columns})")
             self.db.execute("CREATE INDEX IF NOT EXISTS runs_cell ON runs (cell_key)")
+            progress = ", ".join(f'"{n}" {t}' for n, t in PROGRESS_COLUMNS)
+            self.db.execute(f"CREATE TABLE IF NOT EXISTS progress (run_id INTEGER REFERENCES runs (id), {progress})")
+            self.db.execute("CREATE INDEX IF NOT EXISTS progress_run ON progress (run_id, seconds)")
             present = {row[1] for row in self.db.execute("PRAGMA table_info(runs)")}
             for name, kind in _COLUMNS:  # a store from an older modcore gains the new columns
                 if name not in present:
@@ -117,7 +148,20 @@ class Store:
         marks = ", ".join("?" for _ in row)
         with self.db:
             cursor = self.db.execute(f"INSERT INTO runs ({names}) VALUES ({marks})", list(row.values()))
-        return int(cursor.lastrowid)
+            run_id = int(cursor.lastrowid)
+            self._add_progress(run_id, record.get("progress") or [])
+        return run_id
+
+    def _add_progress(self, run_id: int, rows: Sequence[dict[str, Any]]) -> None:
+        """Store a run's progress rows (thinned to :data:`MAX_PROGRESS_ROWS`), inside the caller's transaction."""
+        if len(rows) > MAX_PROGRESS_ROWS:
+            step = (len(rows) - 1) / (MAX_PROGRESS_ROWS - 1)
+            rows = [rows[round(i * step)] for i in range(MAX_PROGRESS_ROWS)]
+        names = [n for n, _ in PROGRESS_COLUMNS]
+        columns = ", ".join(f'"{n}"' for n in ["run_id", *names])
+        marks = ", ".join("?" for _ in range(len(names) + 1))
+        self.db.executemany(f"INSERT INTO progress ({columns}) VALUES ({marks})",
+                            [[run_id, *(r.get(n) for n in names)] for r in rows if isinstance(r, dict)])
 
     # ---- reading ------------------------------------------------------------------------
     def rows(self, where: str = "", params: Sequence[Any] = ()) -> list[dict[str, Any]]:
@@ -128,6 +172,12 @@ class Store:
             if row.get("robot_model") is None and row.get("scene_toml"):
                 row["robot_model"] = _scene_model(row["scene_toml"])
         return rows
+
+    def progress_rows(self, run_id: int | None = None) -> list[dict[str, Any]]:
+        """Rows of table ``progress`` (one run's, or all), by run and time: a Planner Arena-style anytime table."""
+        where, params = ("WHERE run_id = ?", (run_id,)) if run_id is not None else ("", ())
+        sql = f"SELECT * FROM progress {where} ORDER BY run_id, seconds, rowid"
+        return [dict(r) for r in self.db.execute(sql, params)]
 
     def finished_keys(self) -> set[str]:
         """Cell keys that have a finished run."""

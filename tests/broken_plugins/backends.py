@@ -507,3 +507,49 @@ class ClaimsSizeLimitBackend(ScipBackend):
         if model.n_variables <= 10:
             return None
         return f"this licence takes at most 10 variables; model {model.name!r} has {model.n_variables}"
+
+
+def _progress_rewritten(options: SolveOptions, rewrite: Any) -> SolveOptions:
+    """``options`` whose ``on_progress`` hears each event as ``rewrite(event)`` turns it."""
+    listener = options.on_progress
+    if listener is None:
+        return options
+    return dataclasses.replace(options, on_progress=lambda event: listener(rewrite(event)))
+
+
+class ProgressBoundAboveIncumbentBackend(ScipBackend):
+    """Fires its progress with the bound and the incumbent swapped (a bound above its incumbent).
+
+    Must fail ``check_progress_events``: for a minimisation no proven bound
+    lies above a solution found, so a display showing it shows nonsense.
+    """
+
+    name = "broken_progress_bound_above_incumbent"
+    description = "broken on purpose: progress events with bound and incumbent swapped"
+    must_fail = "check_progress_events"
+
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        def swap(event: Any) -> Any:
+            if event.incumbent is None or event.bound is None:
+                return event
+            return dataclasses.replace(event, incumbent=event.bound, bound=event.incumbent)
+
+        return super().solve(model, _progress_rewritten(options, swap))
+
+
+class ProgressScaledObjectiveBackend(ScipBackend):
+    """Fires incumbents on a solver's integer scale (x 400, a 0.05 grid's 1/h^2), as CP-SAT's objective is.
+
+    Must fail ``check_progress_events``: the model's objective is what a
+    progress event carries; the end event then differs from what is returned.
+    """
+
+    name = "broken_progress_scaled_objective"
+    description = "broken on purpose: progress incumbents on the solver's integer scale"
+    must_fail = "check_progress_events"
+
+    def solve(self, model: MIQPModel, options: SolveOptions) -> BackendResult:
+        def scale(event: Any) -> Any:
+            return event if event.incumbent is None else dataclasses.replace(event, incumbent=400 * event.incumbent)
+
+        return super().solve(model, _progress_rewritten(options, scale))
