@@ -278,9 +278,37 @@ class Planner:
             self._verify_into(scene, result, dynamics)
             if result.has_solution and (self.config.compare_exact or self.config.reference_objective is not None):
                 self._attach_epsilon(scene, result, dynamics)
+            self._describe(scene, result, dynamics)
         finally:
             self._deadline = outer
         return result
+
+    def _describe(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
+        """Fill the keys by which a result file explains itself: columns, versions, config, seed, the gap's meaning."""
+        from modcore.result_provenance import config_record, gap_statement, result_columns, result_versions
+
+        result.columns = result_columns(dynamics.state_names, dynamics.control_names)
+        used = [("backend", self.backend), ("encoding", self.encoding), ("slicing", self.strategy)]
+        used += [("backend", b) for b in [self.polisher, *self._other_backends.values()] if b is not None]
+        used += [("encoding", e) for e in self._other_encodings.values()]
+        models = [(scene.robot.model, type(dynamics)), (self.obstacle_dynamics.name, type(self.obstacle_dynamics))]
+        result.versions = result_versions([(kind, p.name, type(p)) for kind, p in used] +
+                                          [("dynamics", name, cls) for name, cls in models])
+        options = {"backend_options": self.backend.options, "encoding_options": self.encoding.options,
+                   "slicing_options": self.strategy.options}
+        if self.polisher is not None:
+            options["polish_options"] = self.polisher.options
+        result.config = config_record(self.config, options)
+        result.seed = self.config.seed
+        details = result.extra.get("backend") if isinstance(result.extra.get("backend"), dict) else {}
+        reason = None
+        if not result.has_solution:
+            reason = f"no solution ({result.status.value})"
+        elif self.config.slices > 1:
+            reason = "a sliced solve bounds each window, not the whole problem"
+        elif result.mip_gap is None:
+            reason = details.get("bound_reason") or f"backend {result.backend!r} reported no bound"
+        result.bound_source, result.gap_meaning = gap_statement(result.mip_gap, details.get("bound_source"), reason)
 
     def _attach_epsilon(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
         """Add ``epsilon`` (and with ``compare_exact`` the deltas and the bound) to ``result.extra``."""

@@ -3,7 +3,10 @@
 Costs in a result are always recomputed from its arrays
 (:func:`modcore.costs.compute_costs`), never copied from a solver.  Keys
 beyond the spec's (``best_bound``, ``model``, ``verification``, ``slices``,
-...) are additions; the spec's keys keep their meaning.
+``columns``, ``versions``, ``config``, ``seed``, ``bound_source``,
+``gap_meaning``, ...) are additions; the spec's keys keep their meaning.
+Every key is described in the package's JSON Schema (``modcore schema
+result``, :mod:`modcore.result_schema`).
 """
 
 from __future__ import annotations
@@ -47,6 +50,18 @@ class Result:
     model: dict[str, Any] = field(default_factory=dict)
     verification: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
+    columns: dict[str, list[str]] | None = None
+    """Column names of every array (:func:`modcore.result_provenance.result_columns`); None: not recorded."""
+    versions: dict[str, Any] | None = None
+    """modcore's, Python's and every used plugin's version (:func:`modcore.result_provenance.result_versions`)."""
+    config: dict[str, Any] | None = None
+    """The resolved config of the solve (:func:`modcore.result_provenance.config_record`)."""
+    seed: int | None = None
+    """The seed passed to the solver (None: the solver's own default)."""
+    bound_source: str | None = None
+    """Where ``best_bound`` comes from (:data:`modcore.result_provenance.BOUND_SOURCES`); None: not recorded."""
+    gap_meaning: str | None = None
+    """What ``mip_gap`` says, in words, given ``bound_source``."""
 
     @property
     def has_solution(self) -> bool:
@@ -112,6 +127,10 @@ class Result:
             out["displacements"] = {n: d.tolist() for n, d in self.displacements.items()}
         if self.message:
             out["message"] = self.message
+        for key in _SELF_DESCRIBING_KEYS:  # the seed is written as null (solver default) beside a config
+            value = getattr(self, key)
+            if value is not None or (key == "seed" and self.config is not None):
+                out[key] = _finite_only(value)
         for key in ("model", "verification", "extra"):
             value = getattr(self, key)
             if value:
@@ -153,9 +172,15 @@ class Result:
             value = data.get(key)
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
                 raise ResultError(f"{source}: {key}: must be a number or null, got {value!r}")
-        for key in ("slicing", "model", "verification", "extra"):
+        for key in ("slicing", "model", "verification", "extra", "columns", "versions", "config"):
             if key in data and not isinstance(data[key], dict):
                 raise ResultError(f"{source}: {key}: must be an object, got {type(data[key]).__name__}")
+        for key in ("bound_source", "gap_meaning"):
+            if data.get(key) is not None and not isinstance(data[key], str):
+                raise ResultError(f"{source}: {key}: must be a string, got {data[key]!r}")
+        seed = data.get("seed")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise ResultError(f"{source}: seed: must be an integer or null, got {seed!r}")
         result = cls(
             scene=data["scene"],
             status=status,
@@ -174,6 +199,7 @@ class Result:
             model=data.get("model", {}),
             verification=data.get("verification", {}),
             extra=data.get("extra", {}),
+            **{key: data.get(key) for key in _SELF_DESCRIBING_KEYS},
         )
         if "robot" in data:
             result.robot = _array(data, "robot", source, 2)
@@ -190,6 +216,10 @@ class Result:
         from modcore.json_limits import read_json_file
 
         return cls.from_dict(read_json_file(path), str(path))
+
+
+_SELF_DESCRIBING_KEYS = ("columns", "versions", "config", "seed", "bound_source", "gap_meaning")
+"""The keys by which a file explains itself (issue 17.4); a file without them (older) still loads."""
 
 
 def _array(data: dict[str, Any], key: str, source: str, ndim: int) -> np.ndarray:

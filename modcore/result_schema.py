@@ -6,9 +6,15 @@ numbers, and which keys a status allows (no arrays and null costs without a
 solution).  What needs the scene (shapes against ``T``, names, ``tau``,
 costs) is :mod:`modcore.verify_file`'s.
 
+Every property carries a ``description``: ``modcore schema result`` prints
+the schema, ``modcore schema result --markdown`` the table of keys that
+docs/result-file.md holds (:func:`schema_markdown`).  ``modcore schema
+scene`` prints the scene file's schema as read (:func:`scene_schema`).
+
 Public API
 ----------
-:func:`result_schema`, :func:`schema_failures`, :data:`SCHEMA_PATH`.
+:func:`result_schema`, :func:`scene_schema`, :func:`schema_failures`,
+:func:`schema_markdown`, :data:`SCHEMA_PATH`, :data:`SCENE_SCHEMA_PATH`.
 """
 
 from __future__ import annotations
@@ -18,10 +24,14 @@ import json
 from importlib import resources
 from typing import Any
 
-__all__ = ["SCHEMA_PATH", "result_schema", "schema_failures"]
+__all__ = ["SCENE_SCHEMA_PATH", "SCHEMA_PATH", "result_schema", "scene_schema", "schema_failures",
+           "schema_markdown"]
 
 SCHEMA_PATH = "schemas/result.schema.json"
 """The schema's path inside the ``modcore`` package."""
+
+SCENE_SCHEMA_PATH = "schemas/scene.schema.json"
+"""The scene file's schema (its TOML as parsed) inside the ``modcore`` package."""
 
 _JSON_TYPES = {dict: "an object", list: "an array", str: "a string", bool: "a bool", int: "a number",
                float: "a number", type(None): "null"}
@@ -37,6 +47,79 @@ def result_schema() -> dict[str, Any]:
         The schema.
     """
     return json.loads(resources.files("modcore").joinpath(SCHEMA_PATH).read_text(encoding="utf-8"))
+
+
+@functools.cache
+def scene_schema() -> dict[str, Any]:
+    """The scene file's JSON Schema (draft 2020-12): its TOML as parsed, every key described.
+
+    It states the keys and types; the ranges and relations (a start inside
+    an obstacle, duplicate names, limits) are :mod:`modcore.scene_io`'s.
+
+    Returns
+    -------
+    dict
+        The schema.
+    """
+    return json.loads(resources.files("modcore").joinpath(SCENE_SCHEMA_PATH).read_text(encoding="utf-8"))
+
+
+def schema_markdown(schema: dict[str, Any]) -> str:
+    """A Markdown table of every property of ``schema`` (dotted path, type, description), in schema order.
+
+    Parameters
+    ----------
+    schema
+        A schema such as :func:`result_schema`.
+
+    Returns
+    -------
+    str
+        The title, the schema's description and one row per property.
+    """
+    lines = [f"{schema.get('description', '')}", "", "| key | type | description |", "| --- | --- | --- |"]
+    for path, node in _properties(schema, schema, ""):
+        description = str(node.get("description", "")).replace("|", "\\|")
+        lines.append(f"| `{path}` | {_type_of(schema, node)} | {description} |")
+    return "\n".join(lines)
+
+
+def _resolve(root: dict[str, Any], node: dict[str, Any]) -> dict[str, Any]:
+    """``node`` with a local ``$ref`` followed (its own keys win)."""
+    ref = node.get("$ref")
+    if isinstance(ref, str) and ref.startswith("#/"):
+        target: Any = root
+        for part in ref[2:].split("/"):
+            target = target[part]
+        return {**target, **{k: v for k, v in node.items() if k != "$ref"}}
+    return node
+
+
+def _properties(root: dict[str, Any], node: dict[str, Any], prefix: str) -> Any:
+    """Each ``(dotted path, property schema)`` under ``node``, depth first."""
+    node = _resolve(root, node)
+    for key, child in (node.get("properties") or {}).items():
+        path = f"{prefix}.{key}" if prefix else key
+        yield path, child
+        yield from _properties(root, child, path)
+    extra = node.get("additionalProperties")
+    if isinstance(extra, dict) and "properties" in _resolve(root, extra):
+        yield from _properties(root, extra, f"{prefix}.NAME")
+    items = node.get("items")
+    if isinstance(items, dict) and "properties" in _resolve(root, items):
+        yield from _properties(root, items, f"{prefix}[]")
+
+
+def _type_of(root: dict[str, Any], node: dict[str, Any]) -> str:
+    node = _resolve(root, node)
+    if "enum" in node:
+        return " / ".join(f"`{v}`" for v in node["enum"])
+    kind = node.get("type", "any")
+    text = " or ".join(kind) if isinstance(kind, list) else str(kind)
+    items = node.get("items")
+    if text == "array" and isinstance(items, dict):
+        text += " of " + _type_of(root, items)
+    return text
 
 
 @functools.cache

@@ -18,10 +18,16 @@ failed :class:`~modcore.verify.Verification` (exit 1):
    obstacle names, every array's shape, ``displacements`` equal to each
    obstacle's last state minus its first, ``slicing`` lengths adding up to
    ``T - 1``;
-6. ``optimal`` with a gap above the requested one (the file's ``config`` or
+6. the keys by which a file explains itself, when present (older files
+   lack them): ``columns`` equal to the robot model's state and control
+   names and ``x, y, theta``; ``config`` naming the file's ``backend`` and
+   ``encoding`` (or the file listing them in ``versions.plugins`` as used)
+   and its ``slicing``; ``seed`` equal to ``config.seed``; ``bound_source``
+   ``none`` exactly when ``mip_gap`` is null;
+7. ``optimal`` with a gap above the requested one (the file's ``config`` or
    the caller's, else 0, plus :data:`OPTIMAL_GAP_SLACK`) is not optimal, and
    a ``best_bound`` above the objective is not a bound;
-7. the solution itself, by :func:`modcore.verify.verify` (start, dynamics,
+8. the solution itself, by :func:`modcore.verify.verify` (start, dynamics,
    bounds, separation, the costs recomputed and compared to
    :data:`FILE_COST_TOLERANCE`: the writer recomputes them from the same
    arrays, so a file's costs agree with the arrays to round-off).
@@ -43,6 +49,7 @@ from modcore.dynamics import RobotDynamics
 from modcore.errors import ResultError
 from modcore.json_limits import read_json_file
 from modcore.result import Result
+from modcore.result_provenance import result_columns
 from modcore.result_schema import schema_failures
 from modcore.scene import Scene
 from modcore.status import Status
@@ -202,7 +209,7 @@ def _content_failures(
         return [f"tau: {data['tau']!r} is not the scene's {scene.tau!r}"]
     if "robot_model" in data and data["robot_model"] != scene.robot.model:
         return [f"robot_model: {data['robot_model'][:60]!r} is not the scene's {scene.robot.model!r}"]
-    failures = _gap_failures(data, requested_gap)
+    failures = _gap_failures(data, requested_gap) + _description_failures(data, dynamics)
     if not Status(data["status"]).has_solution:
         return failures
     failures += _shape_failures(scene, data, dynamics)
@@ -246,6 +253,40 @@ def _gap_failures(data: dict[str, Any], requested_gap: float | None) -> list[str
     if objective is not None and bound is not None and bound > objective + 1e-6 * max(1.0, abs(objective)):
         failures.append(f"best_bound: {bound:.8g} is above the objective {objective:.8g} (a lower bound cannot be)")
     return failures
+
+
+def _description_failures(data: dict[str, Any], dynamics: RobotDynamics) -> list[str]:
+    """The keys by which a file explains itself, when present: columns, config and seed, the gap's source."""
+    failures = []
+    columns = data.get("columns")
+    if columns is not None:
+        wanted = result_columns(dynamics.state_names, dynamics.control_names)
+        for key, names in wanted.items():
+            if key in columns and list(columns[key]) != names:
+                failures.append(f"columns.{key}: {_short_list(columns[key])} are not the columns {names} "
+                                f"(model {dynamics.name!r})")
+    config = data.get("config")
+    if config is not None:
+        plugins = (data.get("versions") or {}).get("plugins") or {}
+        for key in ("backend", "encoding"):  # another plugin only if the file lists it as used
+            if key in config and data[key] != config[key] and f"{key}:{data[key]}" not in plugins:
+                failures.append(f"config.{key}: {config[key][:60]!r}, but the file's {key} is {data[key][:60]!r} "
+                                f"and versions.plugins lists no {key}:{data[key][:60]}")
+        for key, field in (("slicing", "strategy"), ("slices", "m")):
+            if key in config and config[key] != data["slicing"][field]:
+                failures.append(f"config.{key}: {config[key]!r} is not slicing.{field} {data['slicing'][field]!r}")
+        if "seed" in data and "seed" in config and data["seed"] != config["seed"]:
+            failures.append(f"seed: {data['seed']!r} is not config.seed {config['seed']!r}")
+    source = data.get("bound_source")
+    if source is not None and (source == "none") != (data["mip_gap"] is None):
+        failures.append(f"bound_source: {source!r} with mip_gap {data['mip_gap']!r} (a gap needs a bound, "
+                        "and 'none' has no gap)")
+    return failures
+
+
+def _short_list(value: Any) -> str:
+    text = repr(list(value))
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _configured_gap(data: dict[str, Any]) -> float:

@@ -1,7 +1,7 @@
-"""The ``modcore`` command line: solve, verify, plot, plugins, check, bench, scene.
+"""The ``modcore`` command line: solve, verify, plot, plugins, check, bench, scene, schema.
 
 One module per command (``modcore.cli.solve``, ``.verify``, ``.plot``,
-``.plugins``, ``.check``, ``.bench``, ``.scene``), each with
+``.plugins``, ``.check``, ``.bench``, ``.scene``, ``.schema``), each with
 ``add_parser(sub)`` and ``run(args) -> int``; what they share (exit codes,
 the one-line-error parser, flag types, scene loading) is in
 ``modcore.cli.common``.
@@ -21,14 +21,14 @@ import sys
 from types import ModuleType
 from typing import Sequence
 
-from modcore.cli import bench, check, plot, plugins, scene, solve, verify
+from modcore.cli import bench, check, plot, plugins, scene, schema, solve, verify
 from modcore.cli.common import EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_SOLVED, Parser
 from modcore.errors import ModcoreError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_NO_SOLUTION", "EXIT_SOLVED", "build_parser", "main"]
 
 COMMANDS: dict[str, ModuleType] = {"solve": solve, "verify": verify, "plot": plot, "plugins": plugins,
-                                   "check": check, "bench": bench, "scene": scene}
+                                   "check": check, "bench": bench, "scene": scene, "schema": schema}
 """Each command's module, in the order ``modcore --help`` lists them."""
 
 

@@ -54,7 +54,11 @@ what CP-SAT minimised), ``polished_objective``, ``cpsat_status``,
 a bound of the grid problem, a *restriction* of the model, so it bounds
 nothing of the model: ``best_bound`` is instead the optimum of the model's
 continuous relaxation (binaries in [0, 1], one QP), valid if weak, and the
-gap is taken against it (it is also ``root_bound``; there is no
+gap is taken against it (``details["bound_source"] = "continuous_relaxation"``,
+so the result file's ``bound_source`` and ``gap_meaning`` say so: with the
+big-M rows relaxed the bound is near the obstacle-free cost, and the gap
+stays near 0.9 on Fig. 2 however close the answer is to the optimum; without
+it the gap is null and ``details["bound_reason"]`` says why; it is also ``root_bound``; there is no
 ``incumbents`` trace: CP-SAT's incumbents are grid points, the model's
 incumbent exists only once polished).  The status is at best ``feasible``: optimal on the
 grid proves nothing about the continuous problem.  No grid solution is
@@ -112,6 +116,10 @@ DEFAULT_TOLERANCE = 0.03
 DEFAULT_PARAMETERS = {"linearization_level": 2}
 """CP-SAT parameters set unless ``parameters`` overrides them: the full LP relaxation of the secants and
 big-M rows found the grid optima here 1.3-3x sooner than the default level 1 (and broke ties better)."""
+
+GRID_BOUND_REASON = ("CP-SAT's own bound is of the grid problem, a restriction of the model, so it bounds nothing "
+                     "of the model")
+"""Why CP-SAT's bound is never reported as the model's (``details["bound_reason"]`` when no other bound is)."""
 
 RELAXATION_SLACK = 1e-6
 """Relative amount taken off the relaxation's optimum (an interior-point value) before it is reported as a bound."""
@@ -206,6 +214,9 @@ class CpsatBackend(Backend):
             "binary_rows": self.options["binary_rows"],
         }
         bound = None
+        details["bound_reason"] = (GRID_BOUND_REASON + ("; the continuous relaxation was not solved to optimality"
+                                                        if qp_backend is not None else
+                                                        "; without the polish (polish = false) no relaxation is solved"))
         if qp_backend is not None:
             relaxed = qp_backend.solve(model.relaxed(), until(options, deadline))
             details["relaxation_status"] = relaxed.status.value
@@ -215,6 +226,8 @@ class CpsatBackend(Backend):
             if relaxed.status is Status.OPTIMAL and relaxed.objective is not None:
                 bound = relaxed.objective - RELAXATION_SLACK * max(1.0, abs(relaxed.objective))
                 details["relaxation_bound"] = bound
+                details["bound_source"] = "continuous_relaxation"  # the result file's gap_meaning says what it is
+                del details["bound_reason"]
                 if self._progress is not None:
                     self._progress.bound(bound, "continuous relaxation")
         if gmap.empty.any():
