@@ -293,3 +293,42 @@ def _cell_dict(scene: Path) -> dict[str, Any]:
     from modcore.bench.matrix import Matrix
 
     return Matrix(scenes=(str(scene),), slices=(2,), time_limit=20.0).cells()[0].to_dict()
+
+
+@pytest.mark.solver
+def test_capped_reports_its_incumbent_pass_windows_then_its_rounds(tiny) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("pyscipopt")
+    seen: list[Progress] = []
+    result = Planner(SolveConfig(backend="scip", slicing="capped", slices=2, time_limit=30.0)).solve(
+        tiny, on_progress=seen.append)
+    assert result.status is Status.OPTIMAL
+    starts = [e for e in seen if e.kind == "window_start"]
+    assert [(e.window, e.n_windows, e.round) for e in starts[:2]] == [(1, 2, None), (2, 2, None)]
+    assert all(e.message.startswith("incumbent pass: uniform m=2") for e in starts[:2])
+    rounds = starts[2:]
+    assert rounds and [e.round for e in rounds] == list(range(1, len(rounds) + 1))
+    assert rounds[0].window is None and rounds[0].message.startswith("exact solve capped at J = ")
+    assert seen[-1].kind == "solve_end" and seen[-1].incumbent == pytest.approx(result.objective)
+
+
+@pytest.mark.solver
+def test_quiet_prints_no_progress_and_plain_marks_every_line(tmp_path: Path) -> None:
+    pytest.importorskip("pyscipopt")
+    import contextlib
+
+    from modcore.cli import main
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY_SCENE)
+    for flags, quiet in ((["--quiet"], True), (["--progress", "plain"], False)):  # off: as quiet (choose_mode)
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(["solve", str(scene), "--time-limit", "20", *flags])
+        assert code == 0, err.getvalue()
+        assert (out.getvalue() == "") is quiet
+        lines = err.getvalue().splitlines()
+        if flags[-1] == "plain":  # at least the window's end, every line marked
+            assert lines and all(line.startswith(PLAIN_PREFIX) for line in lines), lines
+            assert "window_end" in lines[-1] and "optimal" in lines[-1]
+        else:
+            assert lines == [], lines

@@ -148,7 +148,8 @@ class Store:
         marks = ", ".join("?" for _ in row)
         with self.db:
             cursor = self.db.execute(f"INSERT INTO runs ({names}) VALUES ({marks})", list(row.values()))
-            run_id = int(cursor.lastrowid)
+            run_id = cursor.lastrowid
+            assert run_id is not None  # an INSERT always sets it
             self._add_progress(run_id, record.get("progress") or [])
         return run_id
 

@@ -47,6 +47,7 @@ import dataclasses
 import functools
 import itertools
 import json
+import math
 import numbers
 import os
 import subprocess
@@ -393,7 +394,7 @@ def _progress_problems(events: list[Any], outcome: BackendResult, optimum: float
         return ["no progress event was fired; call options.on_progress (modcore.progress.ProgressReporter: "
                 "start() before solving, end(outcome) after)"]
     problems = []
-    kinds = [getattr(e, "kind", None) for e in events]
+    kinds: list[str] = [str(getattr(e, "kind", "")) for e in events]
     if not all(isinstance(e, Progress) for e in events):
         problems.append("on_progress must be called with modcore.progress.Progress instances")
         return problems
@@ -409,7 +410,7 @@ def _progress_problems(events: list[Any], outcome: BackendResult, optimum: float
         where = f"event {i} ({e.kind} at {e.elapsed!r} s)"
         values = {"elapsed": e.elapsed, "incumbent": e.incumbent, "bound": e.bound, "gap": e.gap}
         bad = [f"{k} = {v!r}" for k, v in values.items()
-               if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v))]
+               if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v))]
         if e.elapsed is None or bad:
             problems.append(f"{where}: not finite numbers: {', '.join(bad) or 'elapsed = None'}")
             continue

@@ -179,18 +179,19 @@ class CappedExact(SlicingStrategy):
         out_of_time = limit is not None and _remaining(limit, start) <= 0.5
         if exact.status is Status.OPTIMAL or out_of_time or not exact.has_solution:
             return exact, rounds
-        final, last = self._capped_rounds(scene, solver, exact, start)
+        final, last = self._capped_rounds(scene, solver, exact, start, done=len(rounds))
         return final, rounds + last
 
     def _capped_rounds(
-        self, scene: Scene, solver: WindowSolver, incumbent: Result, start: float
+        self, scene: Scene, solver: WindowSolver, incumbent: Result, start: float, done: int = 0
     ) -> tuple[Result, list[dict[str, object]]]:
         """Exact solves from the incumbent, each capped at its cost; re-capped when it improves enough.
 
         A round stops early (``stop_at_objective``) once its incumbent has cut
         the obstacles' budget ``J - J_free`` by the share ``recap``: the next
         round's model, capped at that cost, is smaller.  The last round runs
-        to the proof or the time limit.
+        to the proof or the time limit.  ``done`` rounds came before (their
+        number continues in the progress events).
         """
         rounds: list[dict[str, object]] = []
         free = free_path_cost(scene)
@@ -200,7 +201,7 @@ class CappedExact(SlicingStrategy):
             if cap is not None and self.options["recap"] > 0 and len(rounds) + 1 < self.options["max_rounds"]:
                 stop = free + (1.0 - self.options["recap"]) * (cap - free)
             began = time.perf_counter()
-            report_stage(solver, round=len(rounds) + 1, phase="exact solve" + (
+            report_stage(solver, round=done + len(rounds) + 1, phase="exact solve" + (
                 "" if cap is None else f" capped at J = {cap:.6g}") + ("" if stop is None else f", re-cap at {stop:.6g}"))
             exact = solver.solve_window(
                 scene, time_limit=_remaining(solver.time_limit, start), warm_start=incumbent,
