@@ -125,13 +125,18 @@ class AnimationFrames:
         ax.plot([sx], [sy], "s", color="green", ms=8, zorder=7, ls="none", label="start")
         ax.plot([gx], [gy], "*", color="red", ms=12, zorder=7, ls="none", label="goal")
         ax.set_aspect("equal")
-        points = [self.robot_xy] + [states for _, _, states, _, _ in self.obstacles]
+        points = [self.footprint[None, :, :] + self.robot_xy[:, None, :]]
+        points += [outline[None, :, :] + states[:, None, :] for _, outline, states, _, _ in self.obstacles]
+        points += [obstacle_outline(o) + o.position for o in scene.obstacles if o.is_fixed]
         if "x" in bounds and "y" in bounds:
             points.append(np.array([[bounds["x"][0], bounds["y"][0]], [bounds["x"][1], bounds["y"][1]]], float))
-        everything = np.vstack(points)
-        pad = 1.0 + float(np.max(np.abs(self.footprint)))
-        ax.set_xlim(everything[:, 0].min() - pad, everything[:, 0].max() + pad)
-        ax.set_ylim(everything[:, 1].min() - pad, everything[:, 1].max() + pad)
+        everything = np.vstack([np.reshape(p, (-1, 2)) for p in points])
+        pad = 0.5
+        (x0, y0), (x1, y1) = everything.min(axis=0) - pad, everything.max(axis=0) + pad
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        panel = min(max(4.2 * (x1 - x0) / max(y1 - y0, 1e-9), 3.0), 9.0)  # the workspace's shape, 4.2 in high
+        self.figure.set_size_inches(panel + 2.4, 5.0)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         from matplotlib.patches import Patch
@@ -141,7 +146,9 @@ class AnimationFrames:
         handles[1:1] = [Patch(fc="lightgrey", ec="black", lw=0.6), Patch(fc="cyan", ec="teal", lw=0.6)]
         labels[1:1] = ["obstacle, not moved yet", f"obstacle moved > {moved_threshold * 100:g} cm"]
         self.figure.legend(handles, labels, loc="outside right upper", fontsize=7)
-        self.figure.canvas.draw()  # lay out once; the frames keep that layout (constrained layout is slow)
+        self.draw(0)
+        for _ in range(2):  # lay out once (two passes settle it); the frames keep it (constrained layout is slow)
+            self.figure.canvas.draw()
         self.figure.set_layout_engine("none")
 
     def draw(self, k: int) -> list[Any]:

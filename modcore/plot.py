@@ -180,11 +180,11 @@ def draw_result(ax, scene: Scene, result: Result, title: str | None = None, *,  
         end = states[-1, :2]
         if snapshots:
             drawn = states[0, :2]
-            spacing = max(moved_threshold, 0.2 * float(np.ptp(outline[:, 0])))
+            spacing = max(moved_threshold, 0.12 * float(np.ptp(outline[:, 0])))
             for k in range(1, len(states) - 1):
                 here = states[k, :2]
                 if float(np.hypot(*(here - drawn))) >= spacing and float(np.hypot(*(end - here))) >= spacing:
-                    ax.add_patch(Polygon(outline + here, closed=True, fill=False, ec=time_colour(k), lw=0.9,
+                    ax.add_patch(Polygon(outline + here, closed=True, fill=False, ec=time_colour(k), lw=1.1,
                                          alpha=0.8, zorder=3, label=once("obstacle while moving (colour: step)")))
                     drawn = here
         ax.add_patch(Polygon(outline + end, closed=True, fc=COLOURS["end"], ec=COLOURS["end_edge"], lw=0.6, alpha=0.6,
@@ -202,7 +202,7 @@ def draw_result(ax, scene: Scene, result: Result, title: str | None = None, *,  
             ax.add_patch(Polygon(footprint + point, closed=True, fill=False, ec=COLOURS["path"], lw=0.4, alpha=0.5,
                                  zorder=4, label="robot footprint at each step" if index == 0 else None))
         ax.plot(path_xy[:, 0], path_xy[:, 1], "-", color=COLOURS["path"], lw=1.2, zorder=5, label="robot path")
-        ax.scatter(path_xy[:, 0], path_xy[:, 1], c=[time_colour(k) for k in range(len(path_xy))], s=9,
+        ax.scatter(path_xy[:, 0], path_xy[:, 1], c=[time_colour(k) for k in range(len(path_xy))], s=14,
                    edgecolors="none", zorder=6, label="robot at step k (colour: step)")
         boundaries = slice_boundaries(result)
         if boundaries:
