@@ -36,7 +36,7 @@ def ffmpeg_path() -> str | None:
     if found:
         return found
     try:
-        import imageio_ffmpeg
+        import imageio_ffmpeg  # type: ignore[import-untyped]
     except ImportError:
         return None
     try:
@@ -175,7 +175,7 @@ class AnimationFrames:
         plt.close(self.figure)
 
 
-def write_animation(scene: Scene, result: Result, path: str | Path, fps: float = 4.0,
+def write_animation(scene: Scene, result: Result, path: str | Path, fps: int = 4,
                     moved_threshold: float = DEFAULT_MOVED_THRESHOLD, dpi: int = 100) -> int:
     """Write the animation of ``result`` (one frame per step, ``fps`` a second) to ``path`` (.gif or .mp4).
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from modcore.cli.common import EXIT_SOLVED, load_scene, nonnegative_float, output_path, save_output
 from modcore.config import DEFAULT_MOVED_THRESHOLD
@@ -48,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if movie is not None:
         from modcore.animate import write_animation
 
-        print(save_output(movie, lambda path: write_animation(scene, result, path, moved_threshold=threshold),
-                          "animation"))
+        def animate(path: Path) -> None:
+            write_animation(scene, result, path, moved_threshold=threshold)
+
+        print(save_output(movie, animate, "animation"))
     return EXIT_SOLVED

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -143,8 +144,10 @@ def run(args: argparse.Namespace) -> int:
     if animate_path is not None and result.has_solution:
         from modcore.animate import write_animation
 
-        written.append(save_output(animate_path, lambda path: write_animation(scene, result, path,
-                                                                              moved_threshold=threshold), "animation"))
+        def animate(path: Path) -> None:
+            write_animation(scene, result, path, moved_threshold=threshold)
+
+        written.append(save_output(animate_path, animate, "animation"))
     if not args.quiet:
         timing = {"solve": solved - started, "total": time.perf_counter() - started}
         print(summary(scene, result, args, written, timing, threshold))
