@@ -192,7 +192,7 @@ def mutate(rng: random.Random, base: Path) -> Case:
         body = toml_text({k: v for k, v in data.items() if k != key.split(".")[0]})
         if "." in key:
             top, leaf = key.split(".")
-            inner = {k: v for k, v in data[top].items() if k != leaf}
+            inner = {k: v for k, v in data.get(top, {}).items() if k != leaf}
             body += f"{top} = {{{', '.join(f'{k} = {toml_value(v)}' for k, v in inner.items())}, {leaf} = {deep(depth, table)}}}\n"
         else:
             body += f"{key} = {deep(depth, table)}\n"
@@ -240,7 +240,12 @@ def cases(count: int, seed: int) -> Iterator[Case]:
     """``count`` mutations, cycling over the bundled scenes, reproducible from ``seed``."""
     rng = random.Random(seed)
     for index in range(count):
-        yield mutate(rng, BASES[index % len(BASES)])
+        while True:
+            try:
+                yield mutate(rng, BASES[index % len(BASES)])
+                break
+            except (KeyError, IndexError, ValueError, TypeError):  # a mutation this scene has no place for
+                continue
 
 
 # ---- running one case in a child ---------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ __all__ = [
     "COORDINATE_LIMIT",
     "DEFAULT_MAX_MODEL_SIZE",
     "MAX_ARRAY_LENGTH",
+    "MAX_CONTACT_PAIRS",
     "MAX_FILE_BYTES",
     "MAX_HORIZON",
     "MAX_NAME_LENGTH",
@@ -86,6 +87,9 @@ REACH_LIMIT = 1e7
 OBJECTIVE_LIMIT = 1e16
 """The largest objective term the weights can make (``alpha_r alpha_re extent^2``, ...), at most 1e16
 (four orders below SCIP's infinity, 1e20)."""
+
+MAX_CONTACT_PAIRS = 100_000
+"""With ``obstacle_contacts`` every pair of obstacles is checked at the start: at most 100,000 pairs (447 obstacles)."""
 
 DEFAULT_MAX_MODEL_SIZE = 300_000
 """The default limit on a model's estimated variables (ROBOT-74 has 37,222; SCIP took ~0.8 GB for 118,000)."""
@@ -252,6 +256,10 @@ def check_scene_limits(scene: Any) -> None:
         return
     if len(obstacles) > MAX_ARRAY_LENGTH:
         raise fail("obstacles", f"too many: {len(obstacles):,}, the limit is {MAX_ARRAY_LENGTH:,}")
+    pairs = len(obstacles) * (len(obstacles) - 1) // 2
+    if getattr(scene, "obstacle_contacts", False) is True and pairs > MAX_CONTACT_PAIRS:
+        raise fail("obstacle_contacts", f"{len(obstacles):,} obstacles make {pairs:,} contact pairs, the limit is "
+                                        f"{MAX_CONTACT_PAIRS:,}")
     for index, obstacle in enumerate(obstacles):
         name = getattr(obstacle, "name", None)
         label = f"obstacles[{index}]" + (f" ({clip(name)[1:-1]})" if isinstance(name, str) else "")

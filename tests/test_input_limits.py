@@ -204,6 +204,13 @@ def test_a_model_too_large_is_refused_up_front_with_its_estimate_and_key() -> No
     assert info.value.key == "obstacles"
 
 
+def test_contacts_between_too_many_obstacles_are_refused_before_the_pairs_are_checked() -> None:
+    many = tuple(make_obstacle(f"o{i}", (1.0 + i, 5.0)) for i in range(500))  # 124,750 pairs
+    with pytest.raises(SceneError) as info:
+        make_scene(obstacles=many).replace(obstacle_contacts=True)
+    _one_line(info.value, "obstacle_contacts", "124,750 contact pairs", "100,000")
+
+
 def test_the_size_limit_is_lifted_by_the_config() -> None:
     scene = load_scene(EXAMPLES / "corridor.toml")
     with pytest.raises(SceneError, match="model too large"):
