@@ -48,7 +48,7 @@ def test_the_tradeoff_ticks_are_plain_numbers_and_points_carry_no_text():
         labels = [t for t in rendered_texts(figure) if t]
         assert labels and not any("$" in t or "^" in t or "times" in t for t in labels)
         assert {"2", "5", "10", "20", "50"} <= set(labels)
-        assert len(ax.texts) == 0  # m is a marker shape: no labels beside points to overlap
+        assert all(text.get_text() == "" for text in ax.texts)  # m is a marker shape: no labels to overlap
     finally:
         plt.close(figure)
 
@@ -67,9 +67,10 @@ def test_a_time_limited_exact_run_is_drawn_hollow_with_its_bound_range_and_named
     try:
         ax = figure.axes[0]
         hollow = [line for line in ax.lines if line.get_markerfacecolor() == "white"]
-        assert len(hollow) == 1 and list(hollow[0].get_xdata()) == [90.0] and list(hollow[0].get_ydata()) == [0.0]
+        # not at epsilon 0 (its own objective is the best known J*): at (J - bound) / bound = (10 - 5) / 5
+        assert len(hollow) == 1 and list(hollow[0].get_xdata()) == [90.0] and list(hollow[0].get_ydata()) == [1.0]
         bars = [line for line in ax.lines if line.get_linestyle() == ":" and list(line.get_xdata()) == [90.0, 90.0]]
-        assert len(bars) == 1 and list(bars[0].get_ydata()) == pytest.approx([0.0, 1.0])  # up to eps vs the bound
+        assert len(bars) == 1 and list(bars[0].get_ydata()) == pytest.approx([0.0, 1.0])  # down to eps vs J*
         (legend,) = figure.legends
         texts = [t.get_text() for t in legend.get_texts()]
         assert "square SI" in texts and "tables SI" in texts
@@ -124,3 +125,14 @@ def test_write_figures_writes_the_grid_and_the_tradeoff(tmp_path):
     written = write_figures(grid_rows(), tmp_path)
     assert sorted(p.name for p in written) == ["grid_single_integrator.png", "tradeoff.png"]
     assert all(p.stat().st_size > 0 for p in written)
+
+
+def test_a_time_limited_exact_run_with_no_bound_gets_an_arrow_up_not_a_point_at_zero_alone():
+    rows = write_rows([run_row("icra", 1, 50.0, 10.0, mip_gap=None, best_bound=None), run_row("icra", 2, 5.0, 11.0)])
+    figure = tradeoff_figure(rows)
+    try:
+        ax = figure.axes[0]
+        (arrow,) = [text for text in ax.texts if text.arrow_patch is not None]
+        assert arrow.xy == (50.0, ax.get_ylim()[1]) and arrow.xyann == (50.0, 0.0)  # from eps 0 up to the top
+    finally:
+        plt.close(figure)

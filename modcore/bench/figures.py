@@ -14,10 +14,11 @@
   from 10 and 1000) per domain and robot model: a colour per domain and
   model, a marker shape per ``m`` (no text beside the points, so nothing
   overlaps), one legend beside the chart.  An ``m = 1`` run stopped by its
-  time limit is not an optimum: it is drawn hollow at its epsilon against
-  the best known ``J*`` (a lower bound of its true epsilon, 0 when it is the
-  best known itself), with a bar up to its epsilon against the best dual
-  bound (an upper bound), and the legend says so.
+  time limit is not an optimum, so it is not drawn at epsilon 0 (where its
+  own objective, the best known ``J*``, would put it): it is drawn hollow at
+  its epsilon against the best dual bound (an upper bound of its true
+  epsilon), with a dotted bar down to its epsilon against the best known
+  ``J*`` (a lower bound), and the legend says so.
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ def grid_figure(rows: Sequence[dict[str, Any]], model: str) -> Any:
             draw_result(ax, scene, result, _panel_text(row), snapshots=len(scene.obstacles) <= CROWDED,
                         names=len(scene.obstacles) <= CROWDED)
             ax.title.set_fontsize(6)
-            ax.tick_params(labelsize=5, length=2, pad=1)
+            ax.tick_params(labelsize=6, length=2, pad=1)
             ax.set_xlabel("x [m]" if i == len(ms) - 1 else "", fontsize=6, labelpad=1)
             ax.set_ylabel(f"m = {m}\ny [m]" if j == 0 else "", fontsize=7 if j == 0 else 6, labelpad=1)
             for text in ax.texts:
@@ -165,6 +166,13 @@ def write_grid(rows: Sequence[dict[str, Any]], model: str, path: Path) -> bool:
     return True
 
 
+def _drawn_epsilon(row: dict[str, Any]) -> float:
+    """Where a run is drawn: its epsilon, or for a time-limited m = 1 its epsilon against the best bound (if known)."""
+    if time_limited(row) and row.get("epsilon_max") is not None:
+        return max(float(row["epsilon_max"]), float(row["epsilon"]))
+    return float(row["epsilon"])
+
+
 def _one_per_m(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One run per ``m`` (repeats, or runs with other time limits): the median by CPU time, as Table 1 takes."""
     by_m: dict[int, list[dict[str, Any]]] = {}
@@ -199,21 +207,23 @@ def tradeoff_figure(rows: Sequence[dict[str, Any]]) -> Any:
     handles: list[Any] = []
     labels: list[str] = []
     limited_seen = False
+    unbounded: list[tuple[float, float, str]] = []  # time-limited m = 1 runs with no bound known: arrows up
     for index, ((domain, model), runs) in enumerate(sorted(series.items())):
         points = _one_per_m(runs)
         colour = f"C{index % 10}"
         style = "--" if model == "double_integrator" else "-"
-        xs, ys = [p["cpu_seconds"] for p in points], [p["epsilon"] for p in points]
+        xs, ys = [p["cpu_seconds"] for p in points], [_drawn_epsilon(p) for p in points]
         ax.plot(xs, ys, style, color=colour, lw=1.0, zorder=2)
-        for p in points:
+        for p, y in zip(points, ys):
             m = int(p["m"])
             limited = time_limited(p)
             limited_seen |= limited
-            ax.plot([p["cpu_seconds"]], [p["epsilon"]], M_MARKERS.get(m, "o"), color=colour, ms=5, zorder=3,
+            ax.plot([p["cpu_seconds"]], [y], M_MARKERS.get(m, "o"), color=colour, ms=5, zorder=3,
                     mfc="white" if limited else colour, mew=1.4 if limited else 0.8)
-            if limited and p.get("epsilon_max") is not None and p["epsilon_max"] > p["epsilon"]:
-                ax.plot([p["cpu_seconds"]] * 2, [p["epsilon"], p["epsilon_max"]], ":", color=colour, lw=1.0,
-                        zorder=2)
+            if limited and y > p["epsilon"]:
+                ax.plot([p["cpu_seconds"]] * 2, [p["epsilon"], y], ":", color=colour, lw=1.0, zorder=2)
+            elif limited:
+                unbounded.append((p["cpu_seconds"], y, colour))
         handles.append(Line2D([], [], ls=style, color=colour, lw=1.2))
         labels.append(f"{domain} {_short(model)}")
     ms = sorted({int(r["m"]) for points in series.values() for r in points})
@@ -222,8 +232,9 @@ def tradeoff_figure(rows: Sequence[dict[str, Any]]) -> Any:
         labels.append(f"m = {m}" + (" (exact)" if m == 1 else ""))
     if limited_seen:
         handles.append(Line2D([], [], ls=":", marker="o", color="black", mfc="white", ms=5, mew=1.4))
-        labels.append("m = 1 stopped by its time limit:\nnot an optimum; hollow at eps vs best\nknown J*, "
-                      "dotted up to eps vs\nbest bound")
+        labels.append("m = 1 stopped by its time limit:\nnot an optimum; hollow at eps vs\nthe best bound "
+                      "(how far it may\nbe), dotted down to eps vs\nthe best known J* (no bound\nknown: "
+                      "a dotted arrow up)")
     ax.set_xscale("log")
     ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     ax.xaxis.set_major_formatter(FuncFormatter(_plain))
@@ -231,6 +242,10 @@ def tradeoff_figure(rows: Sequence[dict[str, Any]]) -> Any:
     ax.set_yscale("symlog", linthresh=0.01, linscale=0.5)
     ax.set_ylim(bottom=-0.005)  # epsilon >= 0 against the best known J*: no negative half
     ax.yaxis.set_major_formatter(FuncFormatter(_plain))
+    top = ax.get_ylim()[1]
+    for x, y, colour in unbounded:  # its true epsilon is somewhere above: no bound says how far
+        ax.annotate("", xy=(x, top), xytext=(x, y), arrowprops={"arrowstyle": "->", "ls": ":", "color": colour,
+                                                                 "lw": 1.0})
     ax.tick_params(labelsize=7)
     ax.set_xlabel("CPU time [s] (log scale)", fontsize=8)
     ax.set_ylabel("epsilon = (J - J*) / J*\n(J* best known; symlog scale)", fontsize=8)
