@@ -184,8 +184,8 @@ def draw_result(ax, scene: Scene, result: Result, title: str | None = None, *,  
             for k in range(1, len(states) - 1):
                 here = states[k, :2]
                 if float(np.hypot(*(here - drawn))) >= spacing and float(np.hypot(*(end - here))) >= spacing:
-                    ax.add_patch(Polygon(outline + here, closed=True, fill=False, ec=time_colour(k), lw=1.1,
-                                         alpha=0.8, zorder=3, label=once("obstacle while moving (colour: step)")))
+                    ax.add_patch(Polygon(outline + here, closed=True, fill=False, ec=time_colour(k), lw=1.4,
+                                         alpha=0.9, zorder=3.5, label=once("obstacle while moving (colour: step)")))
                     drawn = here
         ax.add_patch(Polygon(outline + end, closed=True, fc=COLOURS["end"], ec=COLOURS["end_edge"], lw=0.6, alpha=0.6,
                              zorder=3, label=once(f"obstacle at end (moved > {threshold_text})")))
