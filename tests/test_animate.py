@@ -122,3 +122,13 @@ def test_frame_positions_follow_the_result_arrays():
         assert np.allclose(xs, result.robot[:5, 0]) and np.allclose(ys, result.robot[:5, 1])
     finally:
         frames.close()
+
+
+def test_an_mp4_without_ffmpeg_is_refused_naming_the_extra(tmp_path, monkeypatch):
+    import modcore.animate
+
+    monkeypatch.setattr(modcore.animate, "ffmpeg_path", lambda: None)
+    with pytest.raises(OutputRefused) as refused:
+        animation_path(str(tmp_path / "plan.mp4"))
+    assert "needs ffmpeg" in str(refused.value) and 'pip install "modcore[video]"' in str(refused.value)
+    assert "\n" not in str(refused.value)
