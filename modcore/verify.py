@@ -276,6 +276,11 @@ def _between_steps(
     obstacle_xy = obstacles[:, :, :2]
     obstacle_path = obstacle_xy[:, :-1, None, :] + t[None, None, :, None] * np.diff(obstacle_xy, axis=1)[:, :, None, :]
     clearance = _square_clearance(robot_path[None], obstacle_path, separation[:, None, None])  # (n, T-1, S)
+    for index, obstacle in enumerate(scene.obstacles):  # a rectangle or polygon: its own sides, as at the steps
+        if obstacle.shape != "square":
+            normals, offsets = scene.separation_sides(obstacle)
+            relative = robot_path - obstacle_path[index]
+            clearance[index] = np.max(relative @ np.asarray(normals).T - offsets, axis=-1)
     i, k, s = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
     report.min_clearance_between_steps = float(clearance[i, k, s])
     report.worst_between_steps = {

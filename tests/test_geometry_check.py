@@ -225,14 +225,20 @@ def shaped_scenes(draw):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(shaped_scenes())
 def test_rectangle_and_polygon_separation_agrees_with_the_verifiers_sides(case):
-    """verify's sides (max_j n_j . d - c_j) against the shapely distances: equal when overlapping, never above."""
+    """verify's sides (max_j n_j . d - c_j) against the shapely distances: equal when overlapping, never above;
+    between steps the exact minimum is never kinder than verify's samples."""
     scene, result = case
-    sides = verify(scene, result).worst_separation["clearance"]
-    shapes = check_geometry(scene, result).robot_at_steps.clearance
+    square_report, report = verify(scene, result), check_geometry(scene, result)
+    sides, shapes = square_report.worst_separation["clearance"], report.robot_at_steps.clearance
     if sides < 0 or shapes < 0:
         assert shapes == pytest.approx(sides, abs=1e-7)
     else:
         assert sides <= shapes + 1e-9
+    sampled, exact = square_report.min_clearance_between_steps, report.robot_between_steps.clearance
+    if sampled < 0:  # between steps: the exact minimum is at least as deep as the sampled one
+        assert exact <= sampled + 1e-7
+    if exact >= 0:
+        assert sampled >= -1e-9
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
