@@ -77,8 +77,8 @@ class ProgressDisplay:
 
     def close(self) -> None:
         """Stop the clock and clear the status line (the summary follows), or flush a pending plain line."""
-        self._stop.set()
         with self._lock:
+            self._stop.set()
             if self.mode == "line" and self._drawn:
                 self.stream.write("\r\x1b[K")
                 self.stream.flush()
@@ -104,6 +104,8 @@ class ProgressDisplay:
     def _tick(self) -> None:
         while not self._stop.wait(TICK_SECONDS):
             with self._lock:
+                if self._stop.is_set():  # closed while this tick waited for the lock: the line stays cleared
+                    return
                 if self.latest is not None and self._clock is not None and self.latest.kind != "solve_end":
                     since, elapsed = self._clock
                     self._draw(self.latest, elapsed + time.perf_counter() - since)
