@@ -34,9 +34,10 @@ BOUND_SOURCES = {
               "optimum of the model",
     "continuous_relaxation": "(objective - best_bound) / |objective|, best_bound being the optimum of the model's "
                              "continuous relaxation (binaries in [0, 1], one convex QP), a valid lower bound on "
-                             "the optimum but a weak one (the relaxed collision rows barely bind): the objective "
-                             "is at most this share above the optimum, and is usually far closer; a large gap "
-                             "here means optimality is not proven, not that the plan is poor",
+                             "the optimum but a weak one (with big-M collision rows relaxed it is near the "
+                             "obstacle-free cost): the objective is at most this share above the optimum and may "
+                             "be far closer; a large gap here means optimality is not proven, not that the plan "
+                             "is that far from the optimum",
     "none": "no bound of the whole problem, so no gap",
 }
 """Each ``bound_source`` value and what the file's ``mip_gap`` then means (its ``gap_meaning``)."""

@@ -8,6 +8,7 @@ schemas, every property described, and docs/result-file.md holds their tables.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import copy
 import importlib.metadata
@@ -132,6 +133,10 @@ def test_cpsat_states_its_gap_against_the_continuous_relaxation(solved_tiny) -> 
     assert data["mip_gap"] >= true_gap - 1e-6  # an upper bound of the true gap, never below it
     assert set(data["versions"]["plugins"]["backend:cpsat"]["requires"]) == {"ortools", "qpsolvers"}
     assert verify_data(scene, data).ok
+    from modcore.cli.solve import summary
+
+    text = summary(scene, result, argparse.Namespace(), written=[])
+    assert "against the continuous relaxation, a weak bound: optimality not proven" in text
 
 
 # ---- older files, false new keys ----------------------------------------------------------------

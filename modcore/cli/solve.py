@@ -184,6 +184,8 @@ def summary(scene, result, args: argparse.Namespace, written: list[str] | None =
         lines.append(f"  model: {model.get('variables')} variables, {model.get('binaries')} binaries, {model.get('rows')} rows")
     if result.has_solution:
         gap = "n/a" if result.mip_gap is None else f"{result.mip_gap:.2e}"
+        if result.mip_gap is not None and result.bound_source == "continuous_relaxation":
+            gap += " against the continuous relaxation, a weak bound: optimality not proven"
         lines.append(f"  J = {result.objective:.6g}  (J_r = {result.J_r:.6g}, J_o = {result.J_o:.6g}, gap {gap})")
         lines.append("  " + moved_line(result, moved_threshold))
         from modcore.verify import Verification
