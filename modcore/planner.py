@@ -300,7 +300,8 @@ class Planner:
             options["polish_options"] = self.polisher.options
         result.config = config_record(self.config, options)
         result.seed = self.config.seed
-        details = result.extra.get("backend") if isinstance(result.extra.get("backend"), dict) else {}
+        raw = result.extra.get("backend")
+        details: dict[str, Any] = raw if isinstance(raw, dict) else {}
         reason = None
         if not result.has_solution:
             reason = f"no solution ({result.status.value})"
@@ -308,7 +309,10 @@ class Planner:
             reason = "a sliced solve bounds each window, not the whole problem"
         elif result.mip_gap is None:
             reason = details.get("bound_reason") or f"backend {result.backend!r} reported no bound"
-        result.bound_source, result.gap_meaning = gap_statement(result.mip_gap, details.get("bound_source"), reason)
+        entry = self.registry.entries["backend"].get(result.backend)
+        exact = entry is None or getattr(getattr(entry.cls, "capabilities", None), "exact", True)
+        result.bound_source, result.gap_meaning = gap_statement(result.mip_gap, details.get("bound_source"), reason,
+                                                                bool(exact))
 
     def _attach_epsilon(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
         """Add ``epsilon`` (and with ``compare_exact`` the deltas and the bound) to ``result.extra``."""

@@ -38,6 +38,8 @@ BOUND_SOURCES = {
                              "obstacle-free cost): the objective is at most this share above the optimum and may "
                              "be far closer; a large gap here means optimality is not proven, not that the plan "
                              "is that far from the optimum",
+    "backend": "(objective - best_bound) / |objective|, best_bound as an approximate backend (capabilities.exact "
+               "false) reported it without saying where it comes from: not proven by modcore",
     "none": "no bound of the whole problem, so no gap",
 }
 """Each ``bound_source`` value and what the file's ``mip_gap`` then means (its ``gap_meaning``)."""
@@ -144,7 +146,8 @@ def config_record(config: Any, options: Mapping[str, Mapping[str, Any]]) -> dict
     return record
 
 
-def gap_statement(mip_gap: float | None, bound_source: str | None, reason: str | None = None) -> tuple[str, str]:
+def gap_statement(mip_gap: float | None, bound_source: str | None, reason: str | None = None,
+                  exact: bool = True) -> tuple[str, str]:
     """``(bound_source, gap_meaning)`` of a result: where its bound comes from and what its gap then says.
 
     Parameters
@@ -152,14 +155,18 @@ def gap_statement(mip_gap: float | None, bound_source: str | None, reason: str |
     mip_gap
         The result's gap (None: none).
     bound_source
-        A key of :data:`BOUND_SOURCES` the backend stated (None: ``solver``).
+        A key of :data:`BOUND_SOURCES` the backend stated in its details
+        (None: ``solver`` for an exact backend, ``backend`` for another).
     reason
         Why there is no gap, when ``mip_gap`` is None.
+    exact
+        The backend's ``capabilities.exact``.
     """
     if mip_gap is None:
         return "none", BOUND_SOURCES["none"] + (f": {reason}" if reason else "")
-    source = bound_source if bound_source in BOUND_SOURCES and bound_source != "none" else "solver"
-    return source, BOUND_SOURCES[source]
+    if bound_source not in BOUND_SOURCES or bound_source == "none":
+        bound_source = "solver" if exact else "backend"
+    return bound_source, BOUND_SOURCES[bound_source]
 
 
 def _plain(value: Any) -> Any:

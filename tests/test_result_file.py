@@ -205,7 +205,8 @@ def _set(data: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
                  id="plugin-version"),
     pytest.param("versions", "0.1.0", "versions: must be an object, got a string", id="versions-string"),
     pytest.param("columns.robot", ["x", 2], "columns.robot[1]: must be a string", id="column-number"),
-    pytest.param("bound_source", "grid", "bound_source: must be one of solver, continuous_relaxation, none", id="source"),
+    pytest.param("bound_source", "grid", "bound_source: must be one of solver, continuous_relaxation, backend, none",
+                 id="source"),
     pytest.param("seed", "7", "seed: must be an integer or null, got a string", id="seed-string"),
 ])
 def test_malformed_new_keys_are_refused_naming_the_key(path: str, value: Any, message: str) -> None:
@@ -283,3 +284,13 @@ def test_the_docs_hold_the_tables_the_schemas_give() -> None:
     assert schema_markdown(scene_schema()) in text, "regenerate: modcore schema scene --markdown"
     code, out, _ = run(["schema", "result", "--markdown"])
     assert code == 0 and out.strip() == schema_markdown(result_schema())
+
+
+def test_the_gap_statement_never_claims_a_proof_the_backend_did_not_give() -> None:
+    from modcore.result_provenance import gap_statement
+
+    assert gap_statement(1e-6, None) == ("solver", BOUND_SOURCES["solver"])  # an exact backend's own bound
+    assert gap_statement(0.2, None, exact=False) == ("backend", BOUND_SOURCES["backend"])
+    assert gap_statement(0.9, "continuous_relaxation", exact=False)[0] == "continuous_relaxation"
+    source, meaning = gap_statement(None, "continuous_relaxation", "a sliced solve bounds each window")
+    assert source == "none" and meaning.endswith(": a sliced solve bounds each window")
