@@ -68,10 +68,35 @@ def result_columns(state_names: Iterable[str], control_names: Iterable[str]) -> 
             "displacements": list(OBSTACLE_COLUMNS), "incumbents": list(INCUMBENT_COLUMNS)}
 
 
+@functools.cache
+def _packages() -> Mapping[str, list[str]]:
+    """Top-level package -> the distributions that ship it (read once: it scans every installed one)."""
+    return importlib.metadata.packages_distributions()
+
+
+def _ships(distribution: str, package: str) -> bool:
+    """True when the installed ``distribution`` ships top-level ``package`` (False when it is not installed)."""
+    try:
+        dist = importlib.metadata.distribution(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    top = (dist.read_text("top_level.txt") or "").split()
+    if not top and dist.files:
+        top = [f.parts[0].removesuffix(".py") for f in dist.files]
+    return package in top
+
+
 @functools.lru_cache(maxsize=None)
 def _distribution(package: str) -> tuple[str, str] | None:
-    """The installed distribution that ships top-level ``package`` and its version; None when none does."""
-    names = importlib.metadata.packages_distributions().get(package) or []
+    """The installed distribution that ships top-level ``package`` and its version; None when none does.
+
+    The likely names (``package`` itself, its part before ``_``) are tried
+    first; the scan of every installed distribution is the fallback.
+    """
+    for guess in dict.fromkeys((package, package.split("_", 1)[0])):
+        if _ships(guess, package):
+            return guess, importlib.metadata.version(guess)
+    names = _packages().get(package) or []
     for name in names:
         try:
             return name, importlib.metadata.version(name)
