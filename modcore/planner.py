@@ -34,6 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from modcore import interrupt
 from modcore.backend import (
     Backend,
     BackendResult,
@@ -276,7 +277,9 @@ class Planner:
             result.solve_seconds = result.solve_seconds or time.perf_counter() - start
             result.recompute_costs(scene, dynamics)
             self._verify_into(scene, result, dynamics)
-            if result.has_solution and (self.config.compare_exact or self.config.reference_objective is not None):
+            if interrupt.requested():
+                _mark_interrupted(result)
+            elif result.has_solution and (self.config.compare_exact or self.config.reference_objective is not None):
                 self._attach_epsilon(scene, result, dynamics)
             self._describe(scene, result, dynamics)
         finally:
@@ -359,6 +362,8 @@ class Planner:
         solver_backend = self._backend_named(backend)
         solver_encoding = self._encoding_named(encoding)
         self.check_scene(scene, solver_encoding)
+        if interrupt.requested():  # SIGINT/SIGTERM: no new window is built or solved; the strategy returns
+            return self._window_not_started(scene, solver_backend, solver_encoding)
         caps = [c for c in (objective_cap, self.config.objective_cap) if c is not None]
         cap = min(caps) if caps else None
         build_start = time.perf_counter()
@@ -370,7 +375,8 @@ class Planner:
         if window_deadline is not None:  # the build counts against the limit (issue 18.5)
             limit = max(0.01, window_deadline - time.perf_counter())
         probe_record = None
-        if cap is not None and (self.config.probe if probe is None else probe) and built.model.n_binaries:
+        stopped = interrupt.requested()  # SIGINT/SIGTERM: no new solve starts (modcore.interrupt)
+        if not stopped and cap is not None and (self.config.probe if probe is None else probe) and built.model.n_binaries:
             built, probe_record = self._probe(built, cap, limit)
             if limit is not None:
                 limit = max(0.1, limit - probe_record["seconds"])
@@ -383,12 +389,16 @@ class Planner:
             stop_at_objective=stop_at_objective,
         )
         start_record = None
-        if warm_start is not None:
+        if warm_start is not None and not stopped:
             x0, start_record = self._warm_start(built, warm_start, options, solver_backend)
             left = None if limit is None else max(0.1, limit - start_record["seconds"])
             options = dataclasses.replace(options, warm_start=x0, time_limit=left)
         check_capabilities(solver_backend, built.model, options, solver_encoding.requires)
-        if window_deadline is not None and window_deadline - time.perf_counter() <= 0:
+        if interrupt.requested():
+            backend_result = BackendResult(
+                Status.NO_SOLUTION, wall_seconds=0.0,
+                message=f"stopped by {interrupt.signal_name() or 'a stop request'} before the solver started")
+        elif window_deadline is not None and window_deadline - time.perf_counter() <= 0:
             backend_result = BackendResult(
                 Status.NO_SOLUTION, wall_seconds=0.0,
                 message=f"time limit reached before the solver started (model built in {build_seconds:.2f} s)")
@@ -398,7 +408,8 @@ class Planner:
             backend_result = self._call_backend(built, dataclasses.replace(options, on_progress=relay), solver_backend)
             self._relay.raise_pending()
         polish_record = None
-        if self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None:
+        if (self.polisher is not None and backend_result.status.has_solution and backend_result.x is not None
+                and not interrupt.requested()):
             if window_deadline is not None:
                 options = dataclasses.replace(options, time_limit=max(0.1, window_deadline - time.perf_counter()))
             backend_result, polish_record = self._polish(built, backend_result, options)
@@ -451,6 +462,18 @@ class Planner:
         for listener, _ in self._window_listeners:
             if listener is not None:
                 listener(scene, result, backend_result)
+        return result
+
+    def _window_not_started(self, scene: Scene, backend: Backend, encoding: CollisionEncoding) -> Result:
+        """The result of a window not started because a stop was requested (:mod:`modcore.interrupt`)."""
+        message = f"stopped by {interrupt.signal_name() or 'a stop request'} before the window started"
+        result = Result(scene=scene.name, status=Status.NO_SOLUTION, backend=backend.name, encoding=encoding.name,
+                        slicing={}, tau=scene.tau, solve_seconds=0.0, message=message, robot_model=scene.robot.model)
+        outcome = BackendResult(Status.NO_SOLUTION, wall_seconds=0.0, message=message)
+        self._relay.planner_event("window_end", None, None, result.status.value)
+        for listener, _ in self._window_listeners:
+            if listener is not None:
+                listener(scene, result, outcome)
         return result
 
     def _window_limit(self, requested: float | None) -> float | None:
@@ -597,6 +620,14 @@ class Planner:
             result.status = Status.ERROR
             result.message = "solution rejected by the verifier: " + "; ".join(failures)
             result.drop_solution()
+
+
+def _mark_interrupted(result: Result) -> None:
+    """Say in ``result`` that SIGINT or SIGTERM stopped the solve (``extra["interrupted"]``, the message)."""
+    name = interrupt.signal_name() or "a stop request"
+    result.extra["interrupted"] = name
+    what = "the best verified plan found so far" if result.has_solution else "no plan had been found"
+    result.message = f"stopped by {name}: {what}" + (f" ({result.message})" if result.message else "")
 
 
 def solve(scene: Scene, config: SolveConfig | None = None, registry: PluginRegistry | None = None, **overrides: Any) -> Result:

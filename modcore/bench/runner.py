@@ -44,6 +44,8 @@ DASK_CONNECT_SECONDS = 20.0
 _LIVE: set[subprocess.Popen] = set()  # type: ignore[type-arg]
 """Child processes running now (killed on Ctrl-C)."""
 _LIVE_LOCK = threading.Lock()
+_STOPPING = threading.Event()
+"""Set when a sweep is being stopped (a signal): a child started in that moment is killed at once."""
 
 CHILD_COMMAND: tuple[str, ...] = (sys.executable, "-m", "modcore.bench.child")
 """The command that runs one cell (a cell as JSON on its stdin)."""
@@ -69,6 +71,8 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
         )
         with _LIVE_LOCK:
             _LIVE.add(proc)
+            if _STOPPING.is_set():  # the sweep is stopping: no orphan from a child started just now
+                _kill_group(proc)
         record: dict[str, Any] | None = None
         progress: list[dict[str, Any]] = []
 
@@ -273,6 +277,7 @@ def run_matrix(
     if not todo:
         return outcome
     sweep = sweep or _now()
+    _STOPPING.clear()
     if dask_address is not None or dask_client is not None:
         _run_dask(todo, store, tracker, outcome, sweep, dask_address, dask_client)
     else:
@@ -341,9 +346,10 @@ def _run_local(todo: Sequence[Cell], store: Store, tracker: Progress, outcome: S
             else:
                 remaining -= 1
                 _record(store, cell, payload, tracker, outcome, sweep, started_at.get(cell.key, _now()))
-    except BaseException:  # Ctrl-C: stop what runs, start nothing more; finished runs are stored
+    except BaseException:  # Ctrl-C, SIGTERM: stop what runs, start nothing more; finished runs are stored
         pool.shutdown(wait=False, cancel_futures=True)
         with _LIVE_LOCK:
+            _STOPPING.set()
             for proc in list(_LIVE):
                 _kill_group(proc)
         raise

@@ -97,9 +97,17 @@ def run(args: argparse.Namespace) -> int:
                           f"{len(todo)} to run" + (f" on dask {args.dask}" if args.dask else
                                                     f" on {matrix.workers} local process(es)"),
                           file=sys.stderr, flush=True)
-                outcome = run_matrix(cells, store, workers=matrix.workers, dask_address=args.dask,
-                                     progress=None if args.quiet else sys.stderr, rerun=args.rerun,
-                                     sweep=matrix.name)
+                from modcore import interrupt
+
+                try:  # SIGINT/SIGTERM: the running children are killed with their process groups; exit 130/143
+                    with interrupt.handle_signals(raise_interrupt=True):
+                        outcome = run_matrix(cells, store, workers=matrix.workers, dask_address=args.dask,
+                                             progress=None if args.quiet else sys.stderr, rerun=args.rerun,
+                                             sweep=matrix.name)
+                except interrupt.Interrupted as stop:
+                    print(f"modcore: bench stopped by {interrupt.signal_name()}: its running solves were killed; "
+                          f"every finished run is in {args.store}", file=sys.stderr)
+                    return 128 + stop.signum
                 failed = outcome.failed
         all_rows = store.rows()
         rows = select_rows(all_rows, keys)

@@ -72,7 +72,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Solve; 0 with a solution, 1 without (infeasible, none in time, rejected)."""
+    """Solve; 0 with a solution, 1 without (infeasible, none in time, rejected), 130/143 stopped by SIGINT/SIGTERM."""
     from modcore.planner import Planner
 
     config = load_config(args.config) if args.config else SolveConfig()
@@ -117,11 +117,15 @@ def run(args: argparse.Namespace) -> int:
     windows: list = []  # each window's result: with --compare-exact the last one is the exact solve's
     if config.compare_exact:
         planner.add_window_listener(lambda window_scene, window_result, outcome: windows.append(window_result))
+    from modcore import interrupt
+
     try:
-        result = planner.solve(scene)
+        with interrupt.handle_signals():  # SIGINT/SIGTERM: stop, keep the best verified plan, exit 130/143
+            result = planner.solve(scene)
     finally:
         if display is not None:
             display.close()  # the status line is cleared before the summary
+    stopped = interrupt.exit_code()
     exact = windows[-1] if config.compare_exact and "J_star_seconds" in result.extra and windows else None
     if exact is not None:  # a window's result names no slicing of its own
         exact.slicing = {"strategy": "exact", "m": 1, **exact.slicing}
@@ -131,7 +135,9 @@ def run(args: argparse.Namespace) -> int:
         written.append(save_output(json_path, lambda path: path.write_text(result.to_json() + "\n", encoding="utf-8"),
                                    "result"))
     threshold = config.moved_threshold
-    if plot_path is not None and result.has_solution:
+    if stopped is not None and (plot_path is not None or animate_path is not None):
+        written.append("figure and animation not drawn: the solve was stopped by a signal")
+    if plot_path is not None and result.has_solution and stopped is None:
         from modcore.plot import plot_result, plot_results
 
         if exact is not None and exact.has_solution:
@@ -141,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             written.append(save_output(plot_path, lambda path: plot_result(scene, result, path,
                                                                            moved_threshold=threshold), "figure"))
-    if animate_path is not None and result.has_solution:
+    if animate_path is not None and result.has_solution and stopped is None:
         from modcore.animate import write_animation
 
         def animate(path: Path) -> None:
@@ -151,6 +157,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         timing = {"solve": solved - started, "total": time.perf_counter() - started}
         print(summary(scene, result, args, written, timing, threshold))
+    if stopped is not None:
+        return stopped  # 130 SIGINT, 143 SIGTERM (README: exit codes), the result file written first
     return EXIT_SOLVED if result.status.has_solution else EXIT_NO_SOLUTION
 
 

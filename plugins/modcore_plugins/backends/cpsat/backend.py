@@ -86,6 +86,7 @@ from typing import Any
 
 import numpy as np
 
+from modcore import interrupt
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.discretise import GridError, GridMap, build_grid_map, integer_objective, integer_rows, row_indicator
 from modcore.errors import ConfigError, ModcoreError
@@ -315,7 +316,8 @@ class CpsatBackend(Backend):
             hinted = add_hints(cp, model, gmap, z, warm_start, complete_hint)
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, seconds)
-        code = solver.solve(cp, _incumbent_callback(model, gmap, self._progress))
+        with interrupt.stoppable(solver.stop_search):  # SIGINT/SIGTERM (modcore.interrupt): stop with the best found
+            code = solver.solve(cp, _incumbent_callback(model, gmap, self._progress))
         pool: list[np.ndarray] = []
         if code in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             response = solver.response_proto
@@ -361,7 +363,7 @@ class CpsatBackend(Backend):
         improved = 0
         history = [objective]
         for done in range(rounds):
-            if deadline is not None and deadline - time.perf_counter() < MIN_REFINE_SECONDS:
+            if interrupt.requested() or deadline is not None and deadline - time.perf_counter() < MIN_REFINE_SECONDS:
                 break
             try:
                 gmap = self._grid_map(model, center=x)
@@ -447,7 +449,8 @@ class CpsatBackend(Backend):
             add_row(cp, z, row, literal)
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, _budget(deadline, 1.0))
-        outcome = solver.solve(cp)
+        with interrupt.stoppable(solver.stop_search):
+            outcome = solver.solve(cp)
         details["outer_status"] = solver.status_name(outcome)
         if outcome == cp_model.INFEASIBLE:
             return BackendResult(Status.INFEASIBLE, wall_seconds=time.perf_counter() - start, details=details,

@@ -22,13 +22,14 @@ from typing import Any
 import numpy as np
 
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
+from modcore import interrupt
 from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
 from modcore.progress import ProgressReporter
 from modcore.solver_support import ipopt_option_file, scip_verdict
-from .events import BoundProgress, IncumbentTrace, RootBound
+from .events import BoundProgress, IncumbentTrace, InterruptCheck, RootBound
 
 
 def _bound(value: float) -> float | None:
@@ -76,6 +77,7 @@ class ScipBackend(Backend):
             scip.hideOutput()
         self._set_parameters(scip, options, start, optfile)
         root = RootBound.install(scip)
+        InterruptCheck.install(scip)  # SIGINT/SIGTERM (modcore.interrupt) stop the solve with its incumbent
         trace = IncumbentTrace.install(scip, start, progress if progress.active else None)
         if progress.active:
             BoundProgress.install(scip, progress)
@@ -91,8 +93,11 @@ class ScipBackend(Backend):
             remaining = max(0.01, options.time_limit - (time.perf_counter() - start))
             scip.setParam("limits/time", remaining)
         optimize_at = time.perf_counter()
-        scip.optimize()
+        with _signals_stop_scip(options.verbose):
+            scip.optimize()
         outcome = self._outcome(scip, model, variables, start)
+        if outcome.details.get("scip_status") == "userinterrupt" and interrupt.handling() and not interrupt.requested():
+            interrupt.request()  # SCIP's own handler caught the SIGINT: the strategy stops too
         outcome.root_bound = root.value(scip)
         outcome.incumbents, from_start = trace.finish(scip, outcome.objective, optimize_at - start,
                                                       options.warm_start is not None)
@@ -371,6 +376,43 @@ def _gap(status: Status, objective: float | None, bound: float) -> float | None:
     if gap is None and status is Status.OPTIMAL:
         return 0.0
     return gap
+
+
+@contextlib.contextmanager
+def _signals_stop_scip(verbose: bool) -> Any:
+    """Under :mod:`modcore.interrupt`: SIGINT and SIGTERM stop SCIP by its own handler, its banner silenced.
+
+    SCIP's Ctrl-C handler (``misc/catchctrlc``) also stops its sub-SCIPs and
+    long LPs, where no event reaches Python (an event-handler stop alone took
+    up to 27 s on SQUARE-36); SIGTERM reaches it relayed as SIGINT
+    (:func:`modcore.interrupt.native_sigint`).  Its "pressed CTRL-C" line goes
+    to a /dev/null stdout (C stdio flushed before stdout is restored); a
+    SIGINT it caught becomes the planner's stop request, so the strategy
+    stops too.  Outside the CLI's handler (a library call) nothing changes.
+    """
+    if not interrupt.handling():
+        yield
+        return
+    import ctypes
+    import os
+    import sys
+
+    saved = None
+    if not verbose:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+    try:
+        with interrupt.native_sigint():
+            yield
+    finally:
+        if saved is not None:
+            with contextlib.suppress(Exception):
+                ctypes.CDLL(None).fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def pyscipopt_quicksum(terms: Any) -> Any:

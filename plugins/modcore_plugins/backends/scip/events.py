@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_TRACE", "BoundProgress", "IncumbentTrace", "RootBound"]
+__all__ = ["MAX_TRACE", "BoundProgress", "IncumbentTrace", "InterruptCheck", "RootBound"]
 
 
 def _finite_bound(value: float) -> float | None:
@@ -218,3 +218,40 @@ def _thin(points: list[tuple[float, float]], limit: int) -> list[tuple[float, fl
         return points
     keep = np.unique(np.round(np.linspace(0, len(points) - 1, limit)).astype(int))
     return [points[i] for i in keep]
+
+
+class InterruptCheck:
+    """Stops the solve (``interruptSolve``) at the next node, LP or presolve round once a stop was requested.
+
+    SCIP's own Ctrl-C handler is off (``misc/catchctrlc``: it printed its
+    banner and stopped only this solve, not the strategy); SIGINT and SIGTERM
+    go to :mod:`modcore.interrupt`, whose Python handler runs at the next
+    callback into Python, and this handler reads the flag there.
+    """
+
+    @classmethod
+    def install(cls, scip: Any) -> "InterruptCheck":
+        from pyscipopt import SCIP_EVENTTYPE, Eventhdlr
+
+        from modcore import interrupt
+
+        events = (SCIP_EVENTTYPE.NODESOLVED | SCIP_EVENTTYPE.LPSOLVED | SCIP_EVENTTYPE.PRESOLVEROUND
+                  | SCIP_EVENTTYPE.BESTSOLFOUND)
+        checker = cls()
+
+        class Handler(Eventhdlr):  # type: ignore[misc]
+            def eventinit(self) -> None:
+                self.model.catchEvent(events, self)
+
+            def eventexit(self) -> None:
+                self.model.dropEvent(events, self)
+
+            def eventexec(self, event: Any) -> None:
+                if interrupt.requested():
+                    try:
+                        self.model.interruptSolve()
+                    except Exception:  # noqa: BLE001 -- not at this stage; the next event tries again
+                        pass
+
+        scip.includeEventhdlr(Handler(), "modcore_interrupt", "stops the solve on SIGINT or SIGTERM")
+        return checker
