@@ -131,7 +131,7 @@ def _possible_after_propagation(possible: np.ndarray, blocked: np.ndarray | None
 
 
 def add_presolve_rows(model: MIQPModel, context: CollisionContext, side_binary: np.ndarray,
-                      name: str = "presolve") -> PresolveReport:
+                      name: str = "presolve", opposite: bool = False) -> PresolveReport:
     """Clique rows ``xi_a + xi_b >= 1`` for sides that cannot hold together, and fixings; see the module docstring.
 
     Parameters
@@ -145,6 +145,10 @@ def add_presolve_rows(model: MIQPModel, context: CollisionContext, side_binary: 
         relaxes), -1 where none (:func:`side_binaries_from_rows`).
     name
         Prefix of the row groups.
+    opposite
+        Also the opposite-sides rows of one obstacle at one step (off by
+        default: on GRID-16 these 368 rows alone kept SCIP 10 from finishing
+        the root node in 90 s, root bound 6.93 against 19.07 without them).
 
     Returns
     -------
@@ -157,7 +161,7 @@ def add_presolve_rows(model: MIQPModel, context: CollisionContext, side_binary: 
         return report
     has = side_binary >= 0
     # Opposite sides at one step.
-    for a in (0, 2):
+    for a in ((0, 2) if opposite else ()):
         b = OPPOSITE_SIDE[a]
         i, k = np.nonzero(has[:, :, a] & has[:, :, b])
         if i.size:

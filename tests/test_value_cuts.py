@@ -156,7 +156,7 @@ def test_presolve_rows_hold_at_feasible_points_and_keep_the_optimum() -> None:
     built = build_model(ref.scene, planner.robot_dynamics(ref.scene), planner.obstacle_dynamics,
                         ValueCutsEncoding(value=False, presolve=True))
     model, report = built.model, built.encoding_report.details["presolve"]
-    assert report["opposite_rows"] > 0 and report["no_jump_rows"] > 0
+    assert report["opposite_rows"] == 0 and report["no_jump_rows"] > 0 and report["pair_rows"] > 0
     standing = built.vector(optimum)  # the robot standing still at the start, nothing pushed: feasible
     for block in ("robot_state", "obstacle_state"):
         index = model.blocks[block]
@@ -164,9 +164,10 @@ def test_presolve_rows_hold_at_feasible_points_and_keep_the_optimum() -> None:
     for block in ("robot_control", "robot_step", "obstacle_velocity"):
         standing[model.blocks[block]] = 0.0
     points = [built.vector(optimum), standing]
-    model_rows = [g for g in model.row_groups.values() if g.name.startswith("presolve_")]
     _, context = _context(ref.scene)
     side = side_binaries_from_rows(model, context, 0)
+    assert add_presolve_rows(model, context, side, name="all", opposite=True).opposite_rows > 0
+    model_rows = [g for g in model.row_groups.values() if g.name.startswith(("presolve_", "all_"))]
     for x in points:
         robot = x[context.robot_position]
         offset = robot[None] - x[context.obstacle_position]

@@ -43,6 +43,12 @@ from modcore.presolve import add_presolve_rows, side_binaries_from_rows
 from modcore.value_cuts import BoundCache, SubBound, SubProblem, add_value_cut_rows, solve_bounds, sub_scene, value_cut_groups
 
 
+SUB_SCIP_PARAMETERS = {"heuristics/subnlp/freq": -1, "heuristics/mpec/freq": -1, "heuristics/nlpdiving/freq": -1,
+                       "separating/maxroundsroot": 5}
+"""SCIP's settings for a sub-solve, which needs only its dual bound: one-obstacle sub-problem of the one-way
+corridor (T = 30, w = 0.2), 2 loaded cores: 5.1 s with SCIP's defaults, 1.6 s with these (same bound)."""
+
+
 class ValueCutsEncoding(CollisionEncoding):
     """The base encoding's rows plus value cuts from sub-problems solved exactly (their proven bounds)."""
 
@@ -53,8 +59,11 @@ class ValueCutsEncoding(CollisionEncoding):
         "base": Option(str, "bigm-tight", help="the encoding whose rows are written (any registered encoding)"),
         "base_options": Option(dict, {}, help="options of the base encoding"),
         "backend": Option(str, "scip", help="the backend that solves the sub-problems"),
-        "backend_options": Option(dict, {}, help="options of the sub-problems' backend"),
-        "sub_encoding": Option(str, "", help="the encoding of the sub-problems; '' = the base"),
+        "backend_options": Option(dict, {}, help="options of the sub-problems' backend; {} with scip: its NLP "
+                                                 "heuristics off, 5 root separation rounds (a bound is all they need)"),
+        "sub_encoding": Option(str, "bigm", help="the encoding of the sub-problems; '' = the base"),
+        "obstacle_model": Option(str, "obstacle", help="the obstacle model of the sub-problems: the solve's own "
+                                                       "(the Planner's obstacle_model)"),
         "sub_time_limit": Option(float, 5.0, above=0.0, help="seconds per sub-problem (its bound is used if it stops)"),
         "shares": Option(list, [], help="robot-cost shares w in (0, 1] of every group; [] = 1/k and 2/k "
                                         "(k groups; capped at 1)"),
@@ -109,12 +118,17 @@ class ValueCutsEncoding(CollisionEncoding):
     def sub_config(self) -> dict[str, object]:
         """The SolveConfig keywords of every sub-solve."""
         sub_encoding = str(self.options["sub_encoding"]) or str(self.options["base"])
+        backend = str(self.options["backend"])
+        backend_options = dict(self.options["backend_options"])
+        if not backend_options and backend == "scip":
+            backend_options = {"parameters": dict(SUB_SCIP_PARAMETERS)}
         return {
-            "backend": str(self.options["backend"]),
-            "backend_options": dict(self.options["backend_options"]),
+            "backend": backend,
+            "backend_options": backend_options,
             "encoding": sub_encoding,
             "encoding_options": dict(self.options["base_options"]) if sub_encoding == self.options["base"] else {},
             "time_limit": float(self.options["sub_time_limit"]),
+            "obstacle_model": str(self.options["obstacle_model"]),
             "threads": 1,
         }
 
