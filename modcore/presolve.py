@@ -17,7 +17,8 @@ together (:func:`add_presolve_rows`):
   ``o_j,y - o_i,y >= R_i + R_j``; where the reach boxes rule that out, the
   robot cannot be both (likewise along x).
 
-Fixings: propagating "a side at ``k + 1`` needs some side other than its
+Only scenes whose obstacles are all squares get rows (the reasoning uses
+the square's half-width ``R``).  Fixings: propagating "a side at ``k + 1`` needs some side other than its
 opposite possible at ``k``" (and back) over the reach boxes' possible sides
 finds sides that can never hold; their binaries are fixed at 1 (bounds).
 
@@ -159,6 +160,8 @@ def add_presolve_rows(model: MIQPModel, context: CollisionContext, side_binary: 
     n, T = side_binary.shape[:2] if side_binary.ndim == 3 else (0, 0)
     if n == 0 or not (side_binary >= 0).any():
         return report
+    if any(getattr(o, "shape", "square") != "square" for o in context.scene.obstacles):
+        return report  # the rows below reason on squares of half-width R; other shapes get none
     has = side_binary >= 0
     # Opposite sides at one step.
     for a in ((0, 2) if opposite else ()):

@@ -94,6 +94,10 @@ class ValueCutsEncoding(CollisionEncoding):
         self.base: CollisionEncoding = cls(registry=self.registry, **dict(self.options["base_options"]))
         self.requires = self.base.requires
         self.exact = self.base.exact
+        # the obstacle shapes and contacts the base separates (dropping obstacles keeps every row valid)
+        for feature in ("shapes", "contacts"):
+            if hasattr(self.base, feature):
+                setattr(self, feature, getattr(self.base, feature))
         for share in self.options["shares"]:
             if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0 < share <= 1:
                 raise ConfigError(f"encoding 'value-cuts': option 'shares' must hold numbers in (0, 1], "
