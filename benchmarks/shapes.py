@@ -4,9 +4,11 @@ Run from the repository root, one part at a time (each prints a markdown
 table and writes its rows to ``benchmarks/shapes_runs/PART.json``):
 
     python benchmarks/shapes.py scenes                      # (re)write the generated scene files
-    python benchmarks/shapes.py sizes                       # model size of every domain, built only
-    python benchmarks/shapes.py solve --time-limit 60       # every domain solved, one at a time
-    python benchmarks/shapes.py interpenetration --time-limit 60   # SQUARE-36, ROBOT-74, RANDOM-100
+    python benchmarks/shapes.py sizes [--encoding segment]  # model size of every domain, built only
+    python benchmarks/shapes.py solve --time-limit 60 [--only SCENE ...] [--slices M] [--encoding NAME]
+    python benchmarks/shapes.py interpenetration --time-limit 90 [--only square ...] [--m 1 5]
+
+``benchmarks/SHAPES.md`` gives the exact commands behind its figures.
 
 Domains (shaped, and square-built: the same bodies drawn with squares):
 
@@ -175,13 +177,14 @@ def domains() -> list[tuple[str, str, Scene]]:
     ]
 
 
-def model_sizes() -> list[dict[str, Any]]:
-    """Build every domain's model with the default encoding (bigm); no solve."""
+def model_sizes(encoding: str = "bigm") -> list[dict[str, Any]]:
+    """Build every domain's model with ``encoding``; no solve."""
     rows = []
     for domain, version, scene in domains():
         start = time.perf_counter()
-        summary = Planner(SolveConfig()).build(scene).model.summary()
-        rows.append({"domain": domain, "version": version, "scene": scene.name, "obstacles": len(scene.obstacles),
+        summary = Planner(SolveConfig(encoding=encoding)).build(scene).model.summary()
+        rows.append({"domain": domain, "version": version, "scene": scene.name, "encoding": encoding,
+                     "obstacles": len(scene.obstacles),
                      "binaries": summary["binaries"], "rows": summary["rows"], "variables": summary["variables"],
                      "build_seconds": round(time.perf_counter() - start, 2)})
     return rows
@@ -242,10 +245,11 @@ def solve_all(time_limit: float, only: list[str] | None = None, slices: int = 1,
     return rows
 
 
-def interpenetration(time_limit: float, slices: tuple[int, ...] = (1, 5)) -> list[dict[str, Any]]:
+def interpenetration(time_limit: float, slices: tuple[int, ...] = (1, 5),
+                     names: tuple[str, ...] = ("square", "robot", "random")) -> list[dict[str, Any]]:
     """The paper's domains with the paper's model: obstacle pairs pushed into each other."""
     rows = []
-    for name in ("square", "robot", "random"):
+    for name in names:
         scene = load_scene(EXAMPLES / f"{name}.toml")
         for m in slices:
             print(f"solving {name} m={m} ({time_limit:g} s) ...", file=sys.stderr, flush=True)
@@ -275,7 +279,7 @@ def markdown(rows: list[dict[str, Any]], columns: list[str]) -> str:
 
 COLUMNS = {
     "scenes": ["file", "obstacles"],
-    "sizes": ["domain", "version", "scene", "obstacles", "binaries", "rows", "variables", "build_seconds"],
+    "sizes": ["domain", "version", "scene", "encoding", "obstacles", "binaries", "rows", "variables", "build_seconds"],
     "solve": ["domain", "version", "encoding", "m", "status", "wall_seconds", "objective", "J_r", "J_o", "mip_gap", "moved",
               "binaries", "geometry_ok", "corner_cuts", "deepest_cut", "pairs_overlapping_new",
               "deepest_pair_overlap"],
@@ -289,21 +293,25 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("part", choices=sorted(COLUMNS))
     parser.add_argument("--time-limit", type=float, default=60.0, help="seconds per solve (default 60)")
-    parser.add_argument("--only", nargs="*", help="solve: only these scene names")
+    parser.add_argument("--only", nargs="*", help="solve, interpenetration: only these scene names")
+    parser.add_argument("--m", type=int, nargs="*", default=[1, 5], help="interpenetration: the m to run (1 5)")
     parser.add_argument("--slices", type=int, default=1, help="solve: number of slices m (default 1)")
-    parser.add_argument("--encoding", default="bigm", help="solve: the collision encoding (default bigm)")
+    parser.add_argument("--encoding", default="bigm", help="sizes, solve: the collision encoding (default bigm)")
     args = parser.parse_args(argv)
     if args.part == "scenes":
         rows = write_scenes()
     elif args.part == "sizes":
-        rows = model_sizes()
+        rows = model_sizes(args.encoding)
     elif args.part == "solve":
         rows = solve_all(args.time_limit, args.only, args.slices, args.encoding)
     else:
-        rows = interpenetration(args.time_limit)
+        rows = interpenetration(args.time_limit, tuple(args.m), tuple(args.only or ("square", "robot", "random")))
     RUNS.mkdir(exist_ok=True)
+    if args.part == "interpenetration" and (args.only or args.m != [1, 5]):
+        args.only = (args.only or []) + [f"m{m}" for m in args.m]
     suffix = ("" if not args.only else "_" + "_".join(args.only)) + (
-        "" if (args.slices, args.encoding) == (1, "bigm") else f"_{args.encoding}_m{args.slices}")
+        "" if (args.slices, args.encoding) == (1, "bigm") else
+        f"_{args.encoding}" + (f"_m{args.slices}" if args.part == "solve" else ""))
     (RUNS / f"{args.part}{suffix}.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     print(markdown(rows, COLUMNS[args.part]))
     return 0
