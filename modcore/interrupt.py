@@ -29,8 +29,8 @@ import threading
 import time
 from typing import Callable, Iterator
 
-__all__ = ["FORCE_AFTER_SECONDS", "Interrupted", "exit_code", "handle_signals", "handling", "request", "requested",
-           "reset", "signal_name", "stoppable"]
+__all__ = ["FORCE_AFTER_SECONDS", "Interrupted", "exit_code", "handle_signals", "handling", "native_sigint",
+           "request", "requested", "reset", "signal_name", "stoppable"]
 
 HANDLED = (signal.SIGINT, signal.SIGTERM)
 """The signals that ask a solve to stop."""
@@ -118,18 +118,41 @@ _native = mmap.mmap(-1, 1)
 
 
 @contextlib.contextmanager
-def native_sigint() -> Iterator[None]:
+def native_sigint(silence_stdout: bool = True) -> Iterator[None]:
     """Mark a solver that stops on SIGINT by its own handler (SCIP's ``misc/catchctrlc``) as running.
 
     The main thread may be held in native code then (pyscipopt keeps the GIL),
     where no Python handler runs; the relay process turns a SIGTERM into a
     SIGINT for the solver's handler, which stops it, sub-SCIPs included.
+    ``silence_stdout``: file descriptor 1 goes to /dev/null meanwhile (SCIP's
+    handler prints "pressed CTRL-C" there; C stdio is flushed before it is
+    restored).  Outside :func:`handle_signals` nothing is done.
     """
+    if not handling():
+        yield
+        return
+    saved = None
+    if silence_stdout:
+        import sys
+
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+        saved = os.dup(1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
     _native[0] = 1
     try:
         yield
     finally:
         _native[0] = 0
+        if saved is not None:
+            import ctypes
+
+            with contextlib.suppress(Exception):
+                ctypes.CDLL(None).fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _start_relay(wake_read: int, wake_write: int, out_fd: int) -> int:

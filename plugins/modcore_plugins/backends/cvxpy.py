@@ -28,6 +28,7 @@ ambiguous: cvxpy reports a SCIP solve stopped by the time limit as
 
 from __future__ import annotations
 
+import contextlib
 import time
 import warnings
 from dataclasses import dataclass
@@ -35,6 +36,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from modcore import interrupt
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
 from modcore.errors import CapabilityError, ConfigError
 from modcore.model import MIQPModel
@@ -189,6 +191,22 @@ def installed_miqp_solvers() -> list[str]:
 
 OBJECTIVE_FORMS = ("auto", "blocks", "separable", "sum_squares", "quad_form")
 
+SCIP_CONIC_PROOF_GAP = 1e-6
+"""SCIP's ``limits/gap`` on cvxpy's route when no ``mip_gap`` is asked (issue 16.2).
+
+cvxpy hands SCIP its conic form: each sum of squares becomes a second-order
+cone ``||(2v, 1 - t)|| <= 1 + t``, non-smooth where the cone's apex is, and
+SCIP's outer approximation of it leaves the dual bound a hair under the
+incumbent (relative 4e-8 to 5e-8 on random 1-obstacle, 8-step scenes, with
+"Cannot set feasibility tolerance to small value 1.6e-12 without GMP" as it
+tightens its LP tolerance again and again): with SCIP's default gap 0 the
+solve never stops (it ran to every time limit while the native SCIP backend,
+which writes ``t >= w x^2``, proved the same scenes in under a second).  A
+stop at this gap is reported ``optimal`` (the native backend's proven optima
+sit at gaps up to 7e-6 by the model's own objective; the verifier's slack is
+1e-4); the gap reported is SCIP's own primal and dual bound, shifted by the
+difference between the model's objective at ``x`` and SCIP's."""
+
 
 class CvxpyBackend(Backend):
     """Exact MIQP through cvxpy and an MIQP-capable solver (SCIP by default)."""
@@ -216,6 +234,7 @@ class CvxpyBackend(Backend):
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
+        self._asked_gap: float | None = None
         self.options["solver"] = str(self.options["solver"]).upper()
         solver = self.options["solver"]
         if solver not in miqp_capable_solvers():
@@ -242,15 +261,27 @@ class CvxpyBackend(Backend):
                 "always hold); choose a backend that declares indicator, or an encoding without them"
             )
         problem, x = self._problem(cp, model)
+        self._asked_gap = options.mip_gap
+        seen: dict[str, Any] = {}
         try:
             # Ipopt's option file (SCIP's route) lives in a private folder of this solve only
             with ipopt_option_file() as ipopt_file, warnings.catch_warnings():
                 kwargs = self._solve_kwargs(options, ipopt_file)
                 # "Solution may be inaccurate": the status is read from the solver's own statistics below
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
-                problem.solve(solver=solver, verbose=options.verbose, **kwargs)
+                # SCIP's route: SIGINT/SIGTERM stop it by SCIP's own handler (modcore.interrupt), banner silenced
+                with interrupt.native_sigint(silence_stdout=not options.verbose) if solver == "SCIP" \
+                        else contextlib.nullcontext(), _scip_interrupt_kept(seen) if solver == "SCIP" \
+                        else contextlib.nullcontext():
+                    problem.solve(solver=solver, verbose=options.verbose, **kwargs)
         except cp.error.SolverError as exc:
             elapsed = time.perf_counter() - start
+            if seen.get("scip_status") == "userinterrupt":
+                if interrupt.handling() and not interrupt.requested():
+                    interrupt.request()  # SCIP's own handler caught the SIGINT: the strategy stops too
+                return BackendResult(Status.NO_SOLUTION, wall_seconds=elapsed,
+                                     message=f"cvxpy/{solver}: stopped by a signal before a solution was found",
+                                     details={"cvxpy_status": "solver_error", "solver_status": "userinterrupt"})
             stopped = options.time_limit is not None and elapsed >= 0.9 * options.time_limit
             return BackendResult(
                 Status.NO_SOLUTION if stopped else Status.ERROR,
@@ -258,7 +289,11 @@ class CvxpyBackend(Backend):
                 message=f"cvxpy/{solver}: {exc}" + (" (time limit reached without a solution)" if stopped else ""),
                 details={"cvxpy_status": "solver_error"},
             )
-        return self._outcome(model, problem, x, start)
+        outcome = self._outcome(model, problem, x, start)
+        if outcome.details.get("solver_status") == "userinterrupt" and interrupt.handling() \
+                and not interrupt.requested():
+            interrupt.request()  # SCIP's own handler caught the SIGINT: the strategy stops too
+        return outcome
 
     # ---- building -------------------------------------------------------------------------------
     def _problem(self, cp: Any, model: MIQPModel) -> tuple[Any, Any]:
@@ -326,6 +361,8 @@ class CvxpyBackend(Backend):
             tables.append(profile.time_limit(float(options.time_limit)))
         if options.mip_gap is not None:
             tables.append(profile.mip_gap(float(options.mip_gap)))
+        elif self.options["solver"] == "SCIP":
+            tables.append(profile.mip_gap(SCIP_CONIC_PROOF_GAP))  # see SCIP_CONIC_PROOF_GAP: gap 0 never closes
         if options.threads is not None:
             tables.append(profile.threads(int(options.threads)))
         if options.seed is not None:
@@ -349,6 +386,10 @@ class CvxpyBackend(Backend):
             values[model.binary] = np.round(values[model.binary])
         objective = None if values is None else model.objective_value(values)
         status = self._status(cp, label, verdict, values is not None)
+        if (status is Status.FEASIBLE and raw == "gaplimit" and self._proof_gap_is_ours()
+                and values is not None and bound is not None and primal is not None
+                and (relative_gap(primal, bound) or 0.0) <= SCIP_CONIC_PROOF_GAP):
+            status = Status.OPTIMAL  # proven to the conic form's tolerance, not to a gap the user asked for
         if not status.has_solution:
             values = objective = None
         best_bound = None
@@ -368,6 +409,11 @@ class CvxpyBackend(Backend):
             details={"cvxpy_status": label, "solver_status": raw, "solver_seconds": getattr(stats, "solve_time", None)},
         )
 
+    def _proof_gap_is_ours(self) -> bool:
+        """True when SCIP's gap limit is :data:`SCIP_CONIC_PROOF_GAP` (no mip_gap asked, none in solver_options)."""
+        raw = dict(self.options["solver_options"]).get("scip_params", {})
+        return self.options["solver"] == "SCIP" and "limits/gap" not in raw and self._asked_gap is None
+
     @staticmethod
     def _status(cp: Any, label: str, verdict: str | None, has_x: bool) -> Status:
         """Status from the solver's own verdict when known, else from cvxpy's label."""
@@ -384,6 +430,41 @@ class CvxpyBackend(Backend):
         if label in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
             return Status.INFEASIBLE
         return Status.ERROR
+
+
+@contextlib.contextmanager
+def _scip_interrupt_kept(seen: dict[str, Any]) -> Any:
+    """During one solve: note SCIP's status in ``seen``; a user interrupt with an incumbent keeps it.
+
+    cvxpy's SCIP interface maps SCIP's ``userinterrupt`` to a solver error and
+    drops the incumbent (a SIGINT or SIGTERM, :mod:`modcore.interrupt`); here
+    it is read as cvxpy reads a time limit with a solution (``optimal_inaccurate``).
+    cvxpy's ``SCIP._solve`` is wrapped for the call only, and restored.
+    """
+    try:
+        from cvxpy import settings
+        from cvxpy.reductions.solvers.conic_solvers.scip_conif import SCIP
+    except ImportError:  # another cvxpy layout: its own behaviour stays
+        yield
+        return
+    original = SCIP.__dict__.get("_solve")
+    if original is None:
+        yield
+        return
+
+    def solve(self: Any, model: Any, *args: Any, **kwargs: Any) -> Any:
+        solution = original(self, model, *args, **kwargs)
+        seen["scip_status"] = solution.get("scip_status")
+        if solution.get("scip_status") == "userinterrupt" and "primal" in solution:
+            solution["status"] = settings.OPTIMAL_INACCURATE
+            solution["value"] = np.nan
+        return solution
+
+    SCIP._solve = solve
+    try:
+        yield
+    finally:
+        SCIP._solve = original
 
 
 def _square_groups(model: MIQPModel, weights: np.ndarray, mode: str) -> list[np.ndarray]:

@@ -93,7 +93,10 @@ class ScipBackend(Backend):
             remaining = max(0.01, options.time_limit - (time.perf_counter() - start))
             scip.setParam("limits/time", remaining)
         optimize_at = time.perf_counter()
-        with _signals_stop_scip(options.verbose):
+        # under modcore.interrupt SIGINT and SIGTERM stop SCIP by its own handler (misc/catchctrlc), which also
+        # stops sub-SCIPs and long LPs where no event reaches Python (the event handler alone took up to 27 s
+        # on SQUARE-36); SIGTERM is relayed as SIGINT, SCIP's "pressed CTRL-C" line silenced
+        with interrupt.native_sigint(silence_stdout=not options.verbose):
             scip.optimize()
         outcome = self._outcome(scip, model, variables, start)
         if outcome.details.get("scip_status") == "userinterrupt" and interrupt.handling() and not interrupt.requested():
@@ -376,43 +379,6 @@ def _gap(status: Status, objective: float | None, bound: float) -> float | None:
     if gap is None and status is Status.OPTIMAL:
         return 0.0
     return gap
-
-
-@contextlib.contextmanager
-def _signals_stop_scip(verbose: bool) -> Any:
-    """Under :mod:`modcore.interrupt`: SIGINT and SIGTERM stop SCIP by its own handler, its banner silenced.
-
-    SCIP's Ctrl-C handler (``misc/catchctrlc``) also stops its sub-SCIPs and
-    long LPs, where no event reaches Python (an event-handler stop alone took
-    up to 27 s on SQUARE-36); SIGTERM reaches it relayed as SIGINT
-    (:func:`modcore.interrupt.native_sigint`).  Its "pressed CTRL-C" line goes
-    to a /dev/null stdout (C stdio flushed before stdout is restored); a
-    SIGINT it caught becomes the planner's stop request, so the strategy
-    stops too.  Outside the CLI's handler (a library call) nothing changes.
-    """
-    if not interrupt.handling():
-        yield
-        return
-    import ctypes
-    import os
-    import sys
-
-    saved = None
-    if not verbose:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)
-        os.close(devnull)
-    try:
-        with interrupt.native_sigint():
-            yield
-    finally:
-        if saved is not None:
-            with contextlib.suppress(Exception):
-                ctypes.CDLL(None).fflush(None)
-            os.dup2(saved, 1)
-            os.close(saved)
 
 
 def pyscipopt_quicksum(terms: Any) -> Any:
