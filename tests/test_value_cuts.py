@@ -24,7 +24,7 @@ from modcore.value_cuts import (
     value_cut_groups,
 )
 from modcore_plugins.encodings.value_cuts import ValueCutsEncoding
-from tests.broken_plugins.value_cuts import ForgetsShareSplitEncoding, IncumbentNotBoundEncoding
+from broken_plugins.value_cuts import ForgetsShareSplitEncoding, IncumbentNotBoundEncoding
 
 CORRIDOR_SHARES = [1 / 3, 2 / 3]
 
