@@ -181,3 +181,14 @@ def test_presolve_rows_hold_at_feasible_points_and_keep_the_optimum() -> None:
     result = Planner(SolveConfig(encoding="value-cuts", encoding_options={"value": False, "presolve": True},
                                  threads=1, time_limit=60)).solve(ref.scene)
     assert result.objective == pytest.approx(ref.objective, rel=1e-4)
+
+
+@pytest.mark.solver
+def test_a_process_pool_solves_a_sub_problem_to_the_same_bound() -> None:
+    """The pool path (pickled task, a worker with the installed plugins) proves what the in-process solve proves."""
+    ref = reference_problem("one_obstacle")
+    config = ValueCutsEncoding(sub_time_limit=30.0).sub_config()
+    task = SubProblem((0,), 1.0, sub_scene(ref.scene, (0,), 1.0), config)
+    (pooled,) = solve_bounds([task], workers=2)  # one task: a pool of one worker, one solver at a time
+    assert pooled.status == "optimal" and not pooled.cached
+    assert pooled.bound == pytest.approx(ref.objective, rel=1e-4)  # one obstacle, whole robot cost: the problem
