@@ -48,6 +48,7 @@ import numpy as np
 from modcore.encoding import CollisionContext, EncodingReport
 from modcore.errors import ModcoreError
 from modcore.model import MIQPModel, RowGroup
+from modcore.scene import SCENE_TOLERANCE
 
 __all__ = [
     "SIDES",
@@ -400,8 +401,32 @@ def add_side_rows(
             raise ModcoreError(f"{name}: the positions are unbounded, so no finite M exists; "
                                "give robot.bounds in the scene")
         row_terms.append((m, np.maximum(binary, 0)))
-    lower = context.geometry.offsets[i, j] - offset
+    lower = _start_tolerant(model, context, steps, entries) - offset
     return model.add_rows(name, row_terms, lower=lower, indicator=None if indicator is None else (indicator, 1.0))
+
+
+def _start_tolerant(model: MIQPModel, context: CollisionContext, steps: np.ndarray, entries: Entries) -> np.ndarray:
+    """``c_j`` of every row, lowered to the side's own value where both bodies are fixed and miss it by <= 1e-5.
+
+    A fixed position (``lb == ub``: the start) was validated by the scene to
+    :data:`~modcore.scene.SCENE_TOLERANCE` (a window of a sliced solve starts
+    where the last one ended, touching to the solver's tolerance); a row on
+    it is a constant, and one missing ``c_j`` by a hair would make the
+    model infeasible in a solver's presolve.  Rows met exactly keep ``c_j``
+    (an old scene's model is unchanged).
+    """
+    i, s, j = entries
+    geometry = context.geometry
+    offsets = geometry.offsets[i, j]
+    step = np.asarray(steps)[s]
+    first, second = geometry.first[i, step], geometry.second[i, step]  # (N, 2)
+    lb, ub = model.lb, model.ub
+    fixed = np.all(lb[first] == ub[first], axis=1) & np.all(lb[second] == ub[second], axis=1)
+    if not fixed.any():
+        return offsets
+    value = np.einsum("ij,ij->i", geometry.normals[i, j], lb[first] - lb[second])
+    short = offsets - value
+    return np.where(fixed & (short > 0) & (short <= SCENE_TOLERANCE), value, offsets)
 
 
 def add_one_side_rows(

@@ -189,3 +189,24 @@ def test_continuous_safety_flag_gives_the_segment_optimum_with_bigm() -> None:
     from modcore.verify import verify
     report = verify(scene, result, default_registry().get("dynamics", scene.robot.model)())
     assert report.ok and report.min_clearance_between_steps >= -1e-6
+
+
+# ---- a start touching to the solver's tolerance (a sliced solve's next window) ------------------------------------
+def _touching_scene() -> Scene:
+    """The robot starts 3e-8 m inside a wall's side (the scene allows 1e-5): where a window of a sliced solve starts."""
+    return _scene([{"name": "W", "position": [0.3 - 3e-8, 0.0], "half_extents": [0.1, 1.0], "s_max": 0.0}])
+
+
+def test_a_start_inside_by_a_hair_keeps_its_rows_feasible() -> None:
+    built = _built(_touching_scene(), "bigm")
+    rows = built.model.row_groups["bigm_separation"]
+    lower = built.model.row_lower[rows.start: rows.start + rows.count].reshape(4, -1)  # side by side, then steps
+    assert lower[1, 0] == pytest.approx(0.3 - 3e-8, abs=1e-12)  # left of W at the start: its own value
+    assert np.all(lower[1, 1:] == pytest.approx(0.3)) and np.all(lower[[0, 2, 3], 0] != lower[1, 0])
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("encoding", ["bigm", "bigm-tight"])
+def test_a_start_inside_by_a_hair_is_not_infeasible(encoding: str) -> None:
+    result = Planner(SolveConfig(encoding=encoding, time_limit=30)).solve(_touching_scene())
+    assert result.status.has_solution, result.message
