@@ -22,10 +22,19 @@ def test_limits_are_never_a_proof() -> None:
     assert not {"optimal", "infeasible"} & SCIP_LIMIT_STATUSES
 
 
-def test_ipopt_option_file_is_written_once_with_the_workaround() -> None:
-    path = Path(ipopt_option_file())
-    assert path.read_text() == IPOPT_OPTIONS and "mumps_pivot_order 0" in IPOPT_OPTIONS
-    assert ipopt_option_file() == str(path)
+def test_ipopt_option_file_lives_in_a_private_folder_for_the_block_only() -> None:
+    with ipopt_option_file() as first, ipopt_option_file() as second:
+        path = Path(first)
+        assert path.read_text() == IPOPT_OPTIONS and "mumps_pivot_order 0" in IPOPT_OPTIONS
+        assert first != second  # two solves at once never share the file
+        assert path.parent.stat().st_mode & 0o777 == 0o700  # no other user can place a file or link there
+    assert not path.exists() and not path.parent.exists()  # removed when the block ends
+
+
+def test_ipopt_option_file_is_removed_when_the_block_fails() -> None:
+    with pytest.raises(RuntimeError), ipopt_option_file() as name:
+        raise RuntimeError("solve failed")
+    assert not Path(name).parent.exists()
 
 
 def test_both_scip_routes_read_the_same_definitions() -> None:
@@ -34,5 +43,6 @@ def test_both_scip_routes_read_the_same_definitions() -> None:
     import modcore_plugins.backends.scip.backend as scip
 
     assert scip.scip_verdict is scip_verdict and cvxpy_backend.scip_verdict is scip_verdict
-    assert cvxpy_backend._scip_defaults() == {"scip_params": {"nlpi/ipopt/optfile": ipopt_option_file()}}
+    assert cvxpy_backend._scip_defaults("/x/ipopt.opt") == {"scip_params": {"nlpi/ipopt/optfile": "/x/ipopt.opt"}}
+    assert cvxpy_backend._scip_defaults(None) == {}
     assert not hasattr(scip, "_STOPPED") and not hasattr(cvxpy_backend, "_SCIP_LIMITS")
