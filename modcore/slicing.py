@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import time
 from typing import Any, ClassVar, Protocol, Sequence
 
 import numpy as np
 
+from modcore import interrupt
 from modcore.costs import Costs, step_costs
 from modcore.dynamics import RobotDynamics
 from modcore.backend import Status
@@ -156,6 +158,10 @@ def _committed(part: Result, transitions: int) -> Result:
     )
 
 
+RESLICE_MIN_SECONDS = 0.5
+"""A window that found no solution is re-sliced only while at least this much of the budget is left."""
+
+
 def solve_in_windows(
     scene: Scene,
     windows: Sequence[tuple[int, int, float | None]],
@@ -180,6 +186,14 @@ def solve_in_windows(
     When a window finds none, the result has no arrays, is ``error`` if that
     window ended ``error`` and ``no_solution`` otherwise, its message names
     the window (``window k of m``), and the records end with that window's.
+
+    Time (issue 16.2): with a limit on every window their sum is the budget,
+    and each window gets at least an equal share of what is left of it (a
+    window that ends early leaves its time to the next).  A window that finds
+    no solution in its time is re-sliced while time is left
+    (:data:`RESLICE_MIN_SECONDS`): its kept transitions are solved as two
+    shorter windows (no look-ahead) instead of giving up; each attempt that
+    failed so is listed in ``extra["resliced"]``.
     """
     if sum(kept for _, kept, _ in windows) != scene.horizon - 1:
         raise ValueError("the kept parts of the windows must cover the T - 1 transitions")
@@ -187,14 +201,33 @@ def solve_in_windows(
     robot_state = dynamics.initial_state(scene.robot)
     obstacle_states = np.array([o.start_state for o in scene.obstacles], float).reshape(len(scene.obstacles), 3)
     parts: list[Result] = []
+    lengths: list[int] = []
     records: list[dict[str, Any]] = []
-    for index, (solved, kept, time_limit) in enumerate(windows):
+    resliced: list[dict[str, Any]] = []
+    limits = [limit for _, _, limit in windows]
+    deadline = None if any(limit is None for limit in limits) else time.perf_counter() + sum(limits)  # type: ignore[arg-type]
+    todo = list(windows)
+    index = -1
+    while todo:
+        solved, kept, time_limit = todo.pop(0)
+        index += 1
+        if deadline is not None:  # an equal share of what is left, at least the window's own
+            time_limit = max(time_limit or 0.0, (deadline - time.perf_counter()) / (len(todo) + 1))
         window = sub_scene(scene, solved + 1, robot_state, obstacle_states)
-        report_stage(solver, window=index + 1, n_windows=len(windows))  # the progress events say which window
+        n_windows = index + 1 + len(todo)
+        report_stage(solver, window=index + 1, n_windows=n_windows)  # the progress events say which window
         try:
             part = solver.solve_window(window, time_limit=time_limit)
         finally:
             report_stage(solver, window=None, n_windows=None)
+        if (not part.has_solution and part.status is Status.NO_SOLUTION and kept >= 2 and deadline is not None
+                and deadline - time.perf_counter() >= RESLICE_MIN_SECONDS and not interrupt.requested()):
+            halves = split_transitions(kept, 2)
+            resliced.append({"window": index + 1, "transitions": kept, "solved": solved, "status": part.status.value,
+                             "solve_seconds": part.solve_seconds, "into": halves})
+            todo[0:0] = [(half, half, 0.0) for half in halves]
+            index -= 1
+            continue
         records.append(
             {
                 "transitions": kept,
@@ -216,11 +249,12 @@ def solve_in_windows(
                 tau=scene.tau,
                 solve_seconds=sum(r["solve_seconds"] for r in records),
                 robot_model=scene.robot.model,
-                message=f"window {index + 1} of {len(windows)} ended {part.status.value}: {part.message}",
-                extra={"slices": records},
+                message=f"window {index + 1} of {n_windows} ended {part.status.value}: {part.message}",
+                extra={"slices": records, **({"resliced": resliced} if resliced else {})},
             )
         kept_part = _committed(part, kept)
         parts.append(kept_part)
+        lengths.append(kept)
         robot_state = kept_part.robot[-1]  # type: ignore[index]
         obstacle_states = kept_part.obstacle_array(window)[:, -1]
     robot, controls, obstacles = join_trajectories(parts)
@@ -229,15 +263,15 @@ def solve_in_windows(
         status=Status.FEASIBLE,
         backend=parts[0].backend,
         encoding=parts[0].encoding,
-        slicing={"lengths": [k for _, k, _ in windows]},
+        slicing={"lengths": lengths},
         tau=scene.tau,
         solve_seconds=sum(r["solve_seconds"] for r in records),
         robot=robot,
         controls=controls,
         obstacles=obstacles,
         robot_model=scene.robot.model,
-        message=message,
-        extra={"slices": records},
+        message=message + (f"; {len(resliced)} window(s) re-sliced after finding no solution" if resliced else ""),
+        extra={"slices": records, **({"resliced": resliced} if resliced else {})},
     )
     result.recompute_costs(scene, dynamics)
     for record, share in zip(records, slice_costs(scene, result, result.slicing["lengths"], dynamics)):
