@@ -29,20 +29,27 @@ when the Planner makes the strategy), never imported from their modules.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+from typing import Any
 
+import numpy as np
+
+from modcore import interrupt
 from modcore.backend import Status, relative_gap
 from modcore.cost_bounds import free_path_cost
 from modcore.errors import ConfigError, ModcoreError
+from modcore.input_limits import estimate_model_size
 from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.progress import report_stage
 from modcore.result import Result
 from modcore.scene import Scene
-from modcore.slicing import SlicingStrategy, WindowSolver
+from modcore.slicing import SlicingStrategy, WindowSolver, join_trajectories, sub_scene
+from modcore.verify import verify
 
 
-INCUMBENT_SOURCES = ("uniform", "cpsat", "both")
+INCUMBENT_SOURCES = ("uniform", "cpsat", "both", "windows")
 CPSAT_DEFAULT_SECONDS = 30.0
 """CP-SAT's time for an incumbent when the solve has no time limit."""
 
@@ -66,8 +73,14 @@ class CappedExact(SlicingStrategy):
                                                           "obstacles' budget J - J_free by this share (0: never)"),
         "max_rounds": Option(int, 8, low=1, help="at most this many capped exact solves"),
         "incumbent": Option(str, "uniform", choices=INCUMBENT_SOURCES,
-                            help="where the first incumbent comes from: uniform, cpsat (the whole scene) or "
-                                 "both (the better)"),
+                            help="where the first incumbent comes from: uniform, cpsat (the whole scene), "
+                                 "both (the better) or windows (the fast first plan: short windows, each "
+                                 "on the obstacles it can reach, re-sliced when one finds nothing)"),
+        "window": Option(int, 2, low=1, help="with incumbent = windows: transitions per window"),
+        "window_seconds": Option(float, 2.0, above=0, help="with incumbent = windows: at most this many "
+                                                            "seconds per window"),
+        "window_share": Option(float, 0.75, above=0, below=1, help="with incumbent = windows: share of the "
+                                                                   "time limit the window pass may take"),
         "cpsat_share": Option(float, 0.25, above=0, below=1,
                               help="share of the time limit given to CP-SAT when incumbent is cpsat or both"),
         "probe": Option(bool, False, help="before each capped solve, fix the binaries the capped relaxation "
@@ -109,6 +122,21 @@ class CappedExact(SlicingStrategy):
         """The ``uniform`` strategy of the bound registry, which the incumbent pass runs."""
         return self._needs("slicing", "uniform")(registry=self.registry)  # type: ignore[no-any-return]
 
+    def _window_encoding(self, solver: WindowSolver) -> str | None:
+        """The encoding of the first-plan windows: ``incumbent_encoding``, else ``bigm-tight`` for ``bigm``.
+
+        ``bigm-tight`` is the same problem as ``bigm`` with each pair's own M
+        and the pairs that cannot meet dropped (188 binaries for a 5-transition
+        ROBOT window, against 1,776); any other encoding is kept, so a window
+        never solves a looser problem than the one configured.
+        """
+        if self.options["incumbent_encoding"]:
+            return str(self.options["incumbent_encoding"])
+        configured = getattr(getattr(solver, "encoding", None), "name", None)
+        if configured == "bigm" and self.registry is not None and "bigm-tight" in self.registry.names("encoding"):
+            return "bigm-tight"
+        return None
+
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
         m = slices if slices > 1 else min(self.options["slices"], scene.horizon - 1)
         start = time.perf_counter()
@@ -117,6 +145,14 @@ class CappedExact(SlicingStrategy):
             report_stage(solver, round=None, phase="exact solve (no incumbent)")
             exact = solver.solve_window(scene, time_limit=_remaining(solver.time_limit, start))
             rounds: list[dict[str, object]] = []
+        elif record.get("source") == "windows" and not _exact_phase_fits(scene, solver.time_limit, start):
+            exact, rounds = warm, []
+            left = _remaining(solver.time_limit, start)
+            if not interrupt.requested():
+                exact.message = (f"{warm.message}; no exact solve: {left:.1f} s left, it needs about "
+                                 f"{exact_phase_seconds(scene):.1f} s to start (its model read twice, the start "
+                                 f"completed)")
+            record["exact"] = "skipped: " + ("stopped by a signal" if interrupt.requested() else "not enough time left")
         elif self.options["incumbent_encoding"]:
             exact, rounds = self._two_phase_rounds(scene, solver, warm, start)
         else:
@@ -133,6 +169,12 @@ class CappedExact(SlicingStrategy):
         start = time.perf_counter()
         record: dict[str, object] = {"source": source}
         warm: Result | None = None
+        if source == "windows":
+            budget = None if limit is None else limit * self.options["window_share"]
+            report_stage(solver, round=None, phase="first plan: short windows")
+            warm, passed = first_plan_windows(scene, solver, budget, self.options["window"],
+                                              self.options["window_seconds"], self._window_encoding(solver))
+            record.update(passed)
         if source in ("uniform", "both"):
             share = None if limit is None else limit * self.options["warm_share"]
             uniform = self._uniform()
@@ -264,6 +306,217 @@ def _no_worse_than(exact: Result, warm: Result) -> Result:
     kept.message = f"exact solve {outcome} ({exact.message}); the warm start is kept"
     kept.extra = {**warm.extra, "exact_status": exact.status.value, "exact_objective": exact.objective}
     return kept
+
+# ---- the fast first plan (incumbent = "windows") ------------------------------------------------
+
+EXACT_SECONDS_PER_VARIABLE = 1e-4
+"""Seconds a backend takes to read one variable of the full model (pyscipopt: about 3 s for ROBOT-74's 37,222)."""
+
+
+def exact_phase_seconds(scene: Scene) -> float:
+    """About what the capped exact solve needs before it can improve anything: its model read twice (the start's
+    completion and the solve) and a second to search."""
+    return 2.0 * EXACT_SECONDS_PER_VARIABLE * estimate_model_size(scene).variables + 1.0
+
+
+def _exact_phase_fits(scene: Scene, limit: float | None, start: float) -> bool:
+    """Whether the time left after the first plan lets the exact solve start (always without a limit)."""
+    left = _remaining(limit, start)
+    return not interrupt.requested() and (left is None or left >= exact_phase_seconds(scene))
+
+
+MIN_WINDOW_SECONDS = 0.3
+"""A window is never given less (SCIP needs about this to read a small model and find its first incumbent)."""
+
+
+def first_plan_windows(
+    scene: Scene, solver: WindowSolver, budget: float | None, window: int, window_seconds: float,
+    encoding: str | None = None,
+) -> tuple[Result, dict[str, Any]]:
+    """A verified plan of the whole horizon, fast: short windows solved in turn, each on the obstacles it can reach.
+
+    Each window solves ``window`` transitions from where the last one ended
+    (the goal term on its last position, as in uniform slicing) on a sub-scene
+    holding only the obstacles the robot can reach in it (:func:`near_obstacles`;
+    the others keep still, as they do in any optimum of the window), with at
+    most ``window_seconds`` and a fair share of ``budget``.  A window that finds
+    nothing is re-sliced in half; a one-transition window that finds nothing,
+    and every window once ``budget`` is spent, keeps the robot and the
+    obstacles still (:func:`standing_still`) when the robot can stop there.
+    The joined plan is checked with :func:`modcore.verify.verify` before it is
+    handed on.  Returns the result (``feasible``, or ``no_solution`` with the
+    reason) and a record for ``slicing["warm_start"]``.
+    """
+    begin = time.perf_counter()
+    deadline = None if budget is None else begin + budget
+    dynamics = solver.robot_dynamics(scene)
+    transitions = scene.horizon - 1
+    robot_state = dynamics.initial_state(scene.robot)
+    obstacle_states = np.array([o.start_state for o in scene.obstacles], float).reshape(len(scene.obstacles), 3)
+    parts: list[Result] = []
+    lengths: list[int] = []
+    how = {"solved": 0, "resliced": 0, "still": 0}
+    position, length = 0, min(window, transitions)
+    while position < transitions:
+        length = min(length, transitions - position)
+        sub = sub_scene(scene, length + 1, robot_state, obstacle_states)
+        left = None if deadline is None else deadline - time.perf_counter()
+        part: Result | None = None
+        if (left is not None and left <= 0) or interrupt.requested():  # spent, or SIGINT/SIGTERM: no new solve
+            part = standing_still(sub, dynamics)
+            how["still"] += part is not None
+        if part is None and not interrupt.requested():
+            windows_left = math.ceil((transitions - position) / length)
+            limit = window_seconds if left is None else max(MIN_WINDOW_SECONDS, min(window_seconds, left / windows_left))
+            near, kept = near_obstacles(sub, dynamics)
+            report_stage(solver, phase=f"first plan: steps {position + 1}-{position + length + 1} of {scene.horizon}")
+            solved = solver.solve_window(near, time_limit=limit, encoding=encoding)
+            if solved.status is Status.INFEASIBLE and encoding is not None:
+                # A start a hair inside a square (within the solver's tolerance) leaves bigm-tight no side at
+                # the first step; the configured encoding's M absorbs it.
+                solved = solver.solve_window(near, time_limit=limit)
+                how["configured_encoding"] = how.get("configured_encoding", 0) + 1
+            if solved.has_solution:
+                part = with_still_obstacles(solved, sub, kept)
+                how["solved"] += 1
+            elif length > 1:
+                length = max(1, length // 2)  # shorter windows are easier
+                how["resliced"] += 1
+                continue
+            else:
+                part = standing_still(sub, dynamics)
+                how["still"] += part is not None
+        if part is None:
+            return _no_plan(scene, f"the window from step {position + 1} found no plan and the robot cannot "
+                                   f"stop there"), {**how, "seconds": round(time.perf_counter() - begin, 3)}
+        parts.append(part)
+        lengths.append(length)
+        position += length
+        robot_state = np.asarray(part.robot, float)[-1]  # type: ignore[index]
+        obstacle_states = part.obstacle_array(sub)[:, -1]
+        length = min(window, transitions)
+    robot, controls, obstacles = join_trajectories(parts)
+    solved_part = next((part for part in parts if part.backend), parts[0])
+    configured = getattr(getattr(solver, "encoding", None), "name", None) or solved_part.encoding
+    plan = Result(scene=scene.name, status=Status.FEASIBLE, backend=solved_part.backend, encoding=configured,
+                  slicing={}, tau=scene.tau, solve_seconds=time.perf_counter() - begin, robot=robot,
+                  controls=controls, obstacles=obstacles, robot_model=scene.robot.model,
+                  message=f"first plan: {len(parts)} windows of {lengths} transitions")
+    if not plan.backend:  # every window stood still
+        plan.backend = str(getattr(getattr(solver, "backend", None), "name", ""))
+        plan.encoding = str(getattr(getattr(solver, "encoding", None), "name", ""))
+    plan.recompute_costs(scene, dynamics)
+    still = standing_still(scene, dynamics)
+    if still is not None and still.objective is not None and plan.objective is not None \
+            and still.objective < plan.objective:  # greedy windows can push more than the whole goal term costs
+        plan = dataclasses.replace(plan, robot=still.robot, controls=still.controls, obstacles=still.obstacles,
+                                   message=f"first plan: standing still (J = {still.objective:.6g}) beats the "
+                                           f"windows' plan (J = {plan.objective:.6g})")
+        plan.recompute_costs(scene, dynamics)
+        how["kept_still"] = 1
+    report = verify(scene, plan, dynamics)
+    record = {**how, "windows": lengths, "window_encoding": encoding or configured,
+              "seconds": round(time.perf_counter() - begin, 3), "first_plan_objective": plan.objective,
+              "free_path_cost": free_path_cost(scene)}  # a lower bound on J: the robot alone, no obstacle
+    if not report.ok:
+        return _no_plan(scene, "the joined first plan failed verification: " + "; ".join(report.failures)), record
+    return plan, record
+
+
+def _no_plan(scene: Scene, why: str) -> Result:
+    return Result(scene=scene.name, status=Status.NO_SOLUTION, backend="", encoding="", slicing={}, tau=scene.tau,
+                  solve_seconds=0.0, robot_model=scene.robot.model, message=why)
+
+
+def step_reach(scene: Scene, dynamics: Any) -> float | None:
+    """An upper bound on how far the robot's position moves in one step (metres); None if the model gives none.
+
+    From the step ``x' = A x + B u``: the position rows of ``(A - I) x + B u``
+    over the state and control bounds (the position itself must not enter;
+    single integrator ``sqrt(2) tau u_max``, double integrator
+    ``sqrt(2) (tau v_max + tau^2 u_max / 2)``, none without ``v_max``).
+    """
+    a, b = dynamics.matrices(scene.tau)
+    a = np.asarray(a, float) - np.eye(len(a))
+    state_lo, state_hi = (np.asarray(v, float) for v in dynamics.state_bounds(scene.robot))
+    control_lo, control_hi = (np.asarray(v, float) for v in dynamics.control_bounds(scene.robot))
+    rows = list(dynamics.position_indices)
+    if np.any(a[np.ix_(rows, rows)] != 0):
+        return None
+    others = [j for j in range(a.shape[1]) if j not in rows and np.any(a[rows, j] != 0)]  # the states that move it
+    state_size = np.maximum(np.abs(state_lo[others]), np.abs(state_hi[others])) if others else np.zeros(0)
+    control_size = np.maximum(np.abs(control_lo), np.abs(control_hi))
+    if not (np.all(np.isfinite(state_size)) and np.all(np.isfinite(control_size))):
+        return None  # e.g. a double integrator without v_max
+    reach = np.abs(a[np.ix_(rows, others)]) @ state_size + np.abs(np.asarray(b, float)[rows]) @ control_size
+    if not np.all(np.isfinite(reach)):
+        return None
+    return float(np.hypot(*reach))
+
+
+def near_obstacles(scene: Scene, dynamics: Any) -> tuple[Scene, list[int]]:
+    """``scene`` with only the obstacles the robot can touch within its horizon, and their indices.
+
+    An obstacle out of reach (robot and obstacle moving at their top speeds
+    towards each other for every step, plus both sizes with the corners of
+    their squares) never meets the robot, so it keeps still in the window's
+    optimum; dropping it changes nothing but the model's size.  Nothing is
+    dropped when obstacles interact (``obstacle_contacts``, groups) or the
+    robot's reach is unbounded.
+    """
+    everything = (scene, list(range(len(scene.obstacles))))
+    reach = step_reach(scene, dynamics)
+    if reach is None or scene.obstacle_contacts or any(o.group for o in scene.obstacles):
+        return everything
+    steps = scene.horizon - 1
+    start = np.asarray(scene.robot.start, float)
+    kept = []
+    for index, obstacle in enumerate(scene.obstacles):
+        speed = max(abs(v) for axis in ("x", "y") for v in obstacle.velocity_bound(axis))
+        size = math.sqrt(2) * (scene.robot.radius + float(np.hypot(*obstacle.extents)))
+        distance = float(np.hypot(*(np.asarray(obstacle.position, float) - start)))
+        if distance <= steps * (reach + math.sqrt(2) * speed * scene.tau) + size + 0.1:
+            kept.append(index)
+    if len(kept) == len(scene.obstacles):
+        return everything
+    return dataclasses.replace(scene, obstacles=tuple(scene.obstacles[i] for i in kept)), kept
+
+
+def with_still_obstacles(part: Result, scene: Scene, kept: list[int]) -> Result:
+    """A window result on :func:`near_obstacles`' sub-scene with every dropped obstacle of ``scene`` held still."""
+    assert part.obstacles is not None and part.robot is not None
+    states = len(part.robot)
+    obstacles = {}
+    for index, obstacle in enumerate(scene.obstacles):
+        if obstacle.name in part.obstacles and index in kept:
+            obstacles[obstacle.name] = np.asarray(part.obstacles[obstacle.name], float)
+        else:
+            obstacles[obstacle.name] = np.tile(np.array(obstacle.start_state, float), (states, 1))
+    return dataclasses.replace(part, obstacles=obstacles)
+
+
+def standing_still(scene: Scene, dynamics: Any) -> Result | None:
+    """The plan that moves nothing: the robot at its start, zero controls, every obstacle still.
+
+    Feasible whenever the start is (as a window's start is: the previous
+    window's end); None when the robot cannot hold still there (a double
+    integrator still moving, or zero control outside its bounds).
+    """
+    state = dynamics.initial_state(scene.robot)
+    control_lo, control_hi = (np.asarray(v, float) for v in dynamics.control_bounds(scene.robot))
+    zero = np.zeros(dynamics.control_dim)
+    if np.any(zero < control_lo) or np.any(zero > control_hi):
+        return None
+    if not np.allclose(dynamics.step(state, zero, scene.tau), state, atol=1e-12):
+        return None
+    plan = Result(scene=scene.name, status=Status.FEASIBLE, backend="", encoding="", slicing={}, tau=scene.tau,
+                  solve_seconds=0.0, robot=np.tile(state, (scene.horizon, 1)),
+                  controls=np.zeros((scene.horizon - 1, dynamics.control_dim)),
+                  obstacles={o.name: np.tile(np.array(o.start_state, float), (scene.horizon, 1))
+                             for o in scene.obstacles},
+                  robot_model=scene.robot.model, message="standing still")
+    plan.recompute_costs(scene, dynamics)
+    return plan
 
 
 @hookimpl

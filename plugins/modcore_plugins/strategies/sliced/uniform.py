@@ -9,6 +9,7 @@ the exact, unsliced solve.  The time limit, if any, is shared equally.
 
 from __future__ import annotations
 
+from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.result import Result
 from modcore.scene import Scene
@@ -25,14 +26,43 @@ def solve_uniform(scene: Scene, slices: int, solver: WindowSolver, time_limit: f
     return solve_in_windows(scene, windows, solver, f"{slices} slices solved in turn; optimality not proven")
 
 
+FIRST_PLAN_CHOICES = ("auto", "always", "never")
+
+
 class UniformSlicing(SlicingStrategy):
     """``m`` slices of (nearly) equal length solved one after the other."""
 
     name = "uniform"
     description = "the paper's horizon slicing: m equal slices solved in turn (m = 1: exact)"
+    option_spec = {
+        "first_plan": Option(str, "auto", choices=FIRST_PLAN_CHOICES,
+                             help="m = 1 with a time limit: find a plan fast first (short windows), then solve "
+                                  "exactly from it, capped at its cost (the capped strategy, incumbent = "
+                                  "windows); auto: on scenes of at least first_plan_size obstacle-steps, "
+                                  "never: the plain exact solve; without a time limit always the plain one"),
+        "first_plan_size": Option(int, 300, low=1, help="auto's threshold: obstacles x transitions "
+                                                        "(SQUARE-36 540, ROBOT-74 3,626; Fig. 2 156)"),
+    }
 
     def run(self, scene: Scene, slices: int, solver: WindowSolver) -> Result:
+        if slices == 1 and self._first_plan_wanted(scene, solver):
+            capped = self.plugin_class("slicing", "capped")(registry=self.registry, incumbent="windows")
+            result = capped.run(scene, 1, solver)
+            result.slicing = {"first_plan": True, **result.slicing}
+            return result  # type: ignore[no-any-return]
         return solve_uniform(scene, slices, solver, solver.time_limit)
+
+    def _first_plan_wanted(self, scene: Scene, solver: WindowSolver) -> bool:
+        """Whether the exact solve (m = 1) starts from a fast first plan: a time limit, a backend that takes it."""
+        choice = self.options["first_plan"]
+        if choice == "never" or solver.time_limit is None or self.registry is None:
+            return False
+        capabilities = getattr(getattr(solver, "backend", None), "capabilities", None)
+        if capabilities is None or not (capabilities.warm_start and capabilities.exact):
+            return False
+        if "capped" not in self.registry.names("slicing"):
+            return False
+        return choice == "always" or len(scene.obstacles) * (scene.horizon - 1) >= self.options["first_plan_size"]
 
 
 @hookimpl
