@@ -263,6 +263,7 @@ class CvxpyBackend(Backend):
         problem, x = self._problem(cp, model)
         self._asked_gap = options.mip_gap
         seen: dict[str, Any] = {}
+        deadline = None if options.time_limit is None else start + options.time_limit
         try:
             # Ipopt's option file (SCIP's route) lives in a private folder of this solve only
             with ipopt_option_file() as ipopt_file, warnings.catch_warnings():
@@ -271,7 +272,7 @@ class CvxpyBackend(Backend):
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
                 # SCIP's route: SIGINT/SIGTERM stop it by SCIP's own handler (modcore.interrupt), banner silenced
                 with interrupt.native_sigint(silence_stdout=not options.verbose) if solver == "SCIP" \
-                        else contextlib.nullcontext(), _scip_interrupt_kept(seen) if solver == "SCIP" \
+                        else contextlib.nullcontext(), _scip_hooks(seen, deadline) if solver == "SCIP" \
                         else contextlib.nullcontext():
                     problem.solve(solver=solver, verbose=options.verbose, **kwargs)
         except cp.error.SolverError as exc:
@@ -433,8 +434,13 @@ class CvxpyBackend(Backend):
 
 
 @contextlib.contextmanager
-def _scip_interrupt_kept(seen: dict[str, Any]) -> Any:
-    """During one solve: note SCIP's status in ``seen``; a user interrupt with an incumbent keeps it.
+def _scip_hooks(seen: dict[str, Any], deadline: float | None) -> Any:
+    """During one solve: SCIP's time limit is what is left; its status goes to ``seen``; an interrupt keeps the incumbent.
+
+    cvxpy builds the SCIP model in Python first (seconds to minutes on the
+    large domains: ROBOT-74 took 110.6 s for a 20 s limit with the whole
+    limit handed to SCIP afterwards); here ``limits/time`` is set, just before
+    SCIP starts, to what is left until ``deadline``.
 
     cvxpy's SCIP interface maps SCIP's ``userinterrupt`` to a solver error and
     drops the incumbent (a SIGINT or SIGTERM, :mod:`modcore.interrupt`); here
@@ -453,6 +459,9 @@ def _scip_interrupt_kept(seen: dict[str, Any]) -> Any:
         return
 
     def solve(self: Any, model: Any, *args: Any, **kwargs: Any) -> Any:
+        if deadline is not None:
+            with contextlib.suppress(Exception):
+                model.setParam("limits/time", max(0.01, deadline - time.perf_counter()))
         solution = original(self, model, *args, **kwargs)
         seen["scip_status"] = solution.get("scip_status")
         if solution.get("scip_status") == "userinterrupt" and "primal" in solution:
