@@ -239,7 +239,9 @@ def test_sliced_m_1_status_and_epsilon_faults_are_named() -> None:
 
 def test_a_window_given_the_whole_limit_is_named() -> None:
     result, message = _outcomes(WholeLimitPerWindowSlicing, "check_shares_time_limit")["check_shares_time_limit"]
-    assert result == "fail" and "window 2 of 3 was given time_limit = 3 s when 0 s of the overall 3 s were left" in message
+    # "of N" counts the windows solved: the planner's overall deadline may stop the strategy before the m-th.
+    assert result == "fail" and "window 2 of 2 solved" in message or "window 2 of 3 solved" in message
+    assert "was given time_limit = 3 s when 0 s of the overall 3 s were left" in message
 
 
 def test_dynamics_whose_step_disagrees_with_its_matrices_fails_the_step_check() -> None:

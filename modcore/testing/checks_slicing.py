@@ -1093,7 +1093,7 @@ def _limit_case(subject: Subject, problem: str, m: int, limit: float) -> str:
         if w.effective_limit is not None and w.left is not None and w.effective_limit > w.left + slack:
             given = ("no time_limit (so the overall one)" if w.time_limit is None
                      else f"time_limit = {w.time_limit:.3g} s")
-            failures.append(f"{problem}, m = {m}: window {i + 1} of {len(windows)} was given {given} when "
+            failures.append(f"{problem}, m = {m}: window {i + 1} of {len(windows)} solved was given {given} when "
                             f"{max(0.0, w.left):.3g} s of the overall {limit:g} s were left (after {w.began:.3g} s); "
                             "share the overall limit among the windows (e.g. time_limit / m each, or what is left)")
             break
