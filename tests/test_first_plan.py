@@ -53,8 +53,8 @@ def test_near_obstacles_keeps_every_obstacle_the_robot_can_touch() -> None:
     start = np.asarray(scene.robot.start)
     for index, obstacle in enumerate(scene.obstacles):
         distance = float(np.hypot(*(np.asarray(obstacle.position) - start)))
-        # Two steps of 2.83 m (robot) and 1.41 m (obstacle) each, plus the squares: nothing closer is dropped.
-        if distance <= 2 * (np.sqrt(2) * 2.0 + np.sqrt(2) * 1.0) + np.sqrt(2) * scene.robot.radius:
+        # Two steps of 2.83 m, plus the squares' corners: nothing closer is dropped.
+        if distance <= 2 * np.sqrt(2) * 2.0 + np.sqrt(2) * (scene.robot.radius + obstacle.radius):
             assert index in kept, obstacle.name
     apart = dataclasses.replace(scene, obstacles=(
         ObstacleSpec(name="A", position=(2.0, 4.0), radius=0.3, s_max=1.0),

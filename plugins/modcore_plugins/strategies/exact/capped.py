@@ -17,6 +17,11 @@ incumbent: stopped at any time it returns a feasible answer at least as good
 as the sliced one, with its gap; given the time, it proves the optimum.  When
 its incumbent has cut the obstacles' budget ``J - J_free`` enough (option
 ``recap``), it restarts capped at the new cost, on a smaller model.
+``incumbent = "windows"`` is the fast first plan (:func:`first_plan_windows`:
+two-transition windows on the obstacles in reach, re-sliced or held still
+when one finds nothing), which the default command uses on big scenes with
+a time limit (``uniform``'s option ``first_plan``); the exact solve after it is
+skipped when too little time is left to read its model (:func:`exact_phase_seconds`).
 Needs a backend that declares warm start.  An exact strategy (``exact =
 True``): ``m`` is a tuning knob of the incumbent pass, not a promise of ``m``
 windows, and the conformance suite checks that every ``m`` gives ``J*``.
@@ -151,7 +156,7 @@ class CappedExact(SlicingStrategy):
             if not interrupt.requested():
                 exact.message = (f"{warm.message}; no exact solve: {left:.1f} s left, it needs about "
                                  f"{exact_phase_seconds(scene):.1f} s to start (its model read twice, the start "
-                                 f"completed)")
+                                 f"completed); J >= {free_path_cost(scene):.6g}, the robot's cost alone")
             record["exact"] = "skipped: " + ("stopped by a signal" if interrupt.requested() else "not enough time left")
         elif self.options["incumbent_encoding"]:
             exact, rounds = self._two_phase_rounds(scene, solver, warm, start)
@@ -325,6 +330,9 @@ def _exact_phase_fits(scene: Scene, limit: float | None, start: float) -> bool:
     return not interrupt.requested() and (left is None or left >= exact_phase_seconds(scene))
 
 
+MAX_WIDENINGS = 8
+"""At most this many windows are solved again together with the next (a robot that cannot stop)."""
+
 MIN_WINDOW_SECONDS = 0.3
 """A window is never given less (SCIP needs about this to read a small model and find its first incumbent)."""
 
@@ -342,7 +350,9 @@ def first_plan_windows(
     most ``window_seconds`` and a fair share of ``budget``.  A window that finds
     nothing is re-sliced in half; a one-transition window that finds nothing,
     and every window once ``budget`` is spent, keeps the robot and the
-    obstacles still (:func:`standing_still`) when the robot can stop there.
+    obstacles still (:func:`standing_still`) when the robot can stop there,
+    and otherwise (a double integrator too fast to brake) is solved again
+    together with the window before it (widened, at most ``MAX_WIDENINGS`` times).
     The joined plan is checked with :func:`modcore.verify.verify` before it is
     handed on.  Returns the result (``feasible``, or ``no_solution`` with the
     reason) and a record for ``slicing["warm_start"]``.
@@ -355,7 +365,8 @@ def first_plan_windows(
     obstacle_states = np.array([o.start_state for o in scene.obstacles], float).reshape(len(scene.obstacles), 3)
     parts: list[Result] = []
     lengths: list[int] = []
-    how = {"solved": 0, "resliced": 0, "still": 0}
+    starts: list[tuple[np.ndarray, np.ndarray]] = []
+    how = {"solved": 0, "resliced": 0, "still": 0, "widened": 0}
     position, length = 0, min(window, transitions)
     while position < transitions:
         length = min(length, transitions - position)
@@ -386,11 +397,22 @@ def first_plan_windows(
             else:
                 part = standing_still(sub, dynamics)
                 how["still"] += part is not None
+        if part is None and parts and how["widened"] < MAX_WIDENINGS and not interrupt.requested():
+            # The robot cannot stop here (a double integrator too fast to brake): solve the window before and
+            # this one together, from where that one began, so that it sees what is ahead (widen).
+            how["widened"] += 1
+            previous = lengths.pop()
+            parts.pop()
+            robot_state, obstacle_states = starts.pop()
+            position -= previous
+            length = min(previous + window, transitions - position)
+            continue
         if part is None:
             return _no_plan(scene, f"the window from step {position + 1} found no plan and the robot cannot "
                                    f"stop there"), {**how, "seconds": round(time.perf_counter() - begin, 3)}
         parts.append(part)
         lengths.append(length)
+        starts.append((robot_state, obstacle_states))
         position += length
         robot_state = np.asarray(part.robot, float)[-1]  # type: ignore[index]
         obstacle_states = part.obstacle_array(sub)[:, -1]
@@ -457,12 +479,12 @@ def step_reach(scene: Scene, dynamics: Any) -> float | None:
 def near_obstacles(scene: Scene, dynamics: Any) -> tuple[Scene, list[int]]:
     """``scene`` with only the obstacles the robot can touch within its horizon, and their indices.
 
-    An obstacle out of reach (robot and obstacle moving at their top speeds
-    towards each other for every step, plus both sizes with the corners of
-    their squares) never meets the robot, so it keeps still in the window's
-    optimum; dropping it changes nothing but the model's size.  Nothing is
-    dropped when obstacles interact (``obstacle_contacts``, groups) or the
-    robot's reach is unbounded.
+    An obstacle whose square at its start the robot cannot reach (at its top
+    speed for every step, both sizes with the corners of their squares) can
+    keep still in any solution, and keeping still costs nothing, so it keeps
+    still in the window's optimum; dropping it changes nothing but the model's
+    size.  Nothing is dropped when obstacles interact (``obstacle_contacts``,
+    groups: moving one may move another) or the robot's reach is unbounded.
     """
     everything = (scene, list(range(len(scene.obstacles))))
     reach = step_reach(scene, dynamics)
@@ -472,10 +494,9 @@ def near_obstacles(scene: Scene, dynamics: Any) -> tuple[Scene, list[int]]:
     start = np.asarray(scene.robot.start, float)
     kept = []
     for index, obstacle in enumerate(scene.obstacles):
-        speed = max(abs(v) for axis in ("x", "y") for v in obstacle.velocity_bound(axis))
         size = math.sqrt(2) * (scene.robot.radius + float(np.hypot(*obstacle.extents)))
         distance = float(np.hypot(*(np.asarray(obstacle.position, float) - start)))
-        if distance <= steps * (reach + math.sqrt(2) * speed * scene.tau) + size + 0.1:
+        if distance <= steps * reach + size + 0.1:
             kept.append(index)
     if len(kept) == len(scene.obstacles):
         return everything

@@ -5,6 +5,15 @@ as possible (earlier slices take the extra one); each slice is solved exactly
 from the state where the previous one ended, with the goal-tracking term
 ``alpha_r alpha_re |p_end - p_goal|^2`` on its last position.  ``m = 1`` is
 the exact, unsliced solve.  The time limit, if any, is shared equally.
+
+The fast first plan (option ``first_plan``, issue 16.4): ``m = 1`` with a time
+limit, on a scene of at least ``first_plan_size`` obstacle-steps (``auto``, the
+default) or any scene (``always``), runs the ``capped`` strategy of the
+Planner's registry with ``incumbent = "windows"``: a verified plan from short
+windows first, then the exact solve warm-started from it and capped at its
+cost, so the default command returns a plan where SCIP alone finds none in
+the limit (ROBOT-74 at 20 s).  Without a time limit, or with ``never``, ``m = 1``
+is the plain exact solve.
 """
 
 from __future__ import annotations
