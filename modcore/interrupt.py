@@ -24,13 +24,15 @@ from __future__ import annotations
 import contextlib
 import mmap
 import os
+import select
 import signal
+import struct
 import threading
 import time
 from typing import Callable, Iterator
 
 __all__ = ["FORCE_AFTER_SECONDS", "Interrupted", "exit_code", "handle_signals", "handling", "native_sigint",
-           "request", "requested", "reset", "signal_name", "stoppable"]
+           "overran", "request", "requested", "reset", "signal_name", "stoppable"]
 
 HANDLED = (signal.SIGINT, signal.SIGTERM)
 """The signals that ask a solve to stop."""
@@ -113,12 +115,17 @@ def stoppable(stop: Callable[[], None]) -> Iterator[None]:
                 _stops.remove(stop)
 
 
-_native = mmap.mmap(-1, 1)
-"""One shared byte: 1 while a native solver with its own SIGINT handler runs (:func:`native_sigint`)."""
+_native = mmap.mmap(-1, 16)
+"""Shared with the relay: byte 0 is 1 while a native solver with its own SIGINT handler runs
+(:func:`native_sigint`), byte 1 is 1 once the relay stopped it at its deadline, bytes 8-16 the
+deadline (``time.monotonic()``, the same clock in both processes; 0: none)."""
+
+OVERRUN_GRACE_SECONDS = 1.0
+"""A native solver still running this long past its deadline is stopped by the relay (its own limit did not)."""
 
 
 @contextlib.contextmanager
-def native_sigint(silence_stdout: bool = True) -> Iterator[None]:
+def native_sigint(silence_stdout: bool = True, seconds: float | None = None) -> Iterator[None]:
     """Mark a solver that stops on SIGINT by its own handler (SCIP's ``misc/catchctrlc``) as running.
 
     The main thread may be held in native code then (pyscipopt keeps the GIL),
@@ -126,7 +133,10 @@ def native_sigint(silence_stdout: bool = True) -> Iterator[None]:
     SIGINT for the solver's handler, which stops it, sub-SCIPs included.
     ``silence_stdout``: file descriptor 1 goes to /dev/null meanwhile (SCIP's
     handler prints "pressed CTRL-C" there; C stdio is flushed before it is
-    restored).  Outside :func:`handle_signals` nothing is done.
+    restored).  ``seconds``: the solver's time limit; still running
+    :data:`OVERRUN_GRACE_SECONDS` after it, the relay stops it as a signal
+    would (:func:`overran` then says so: a time limit, not a user's stop).
+    Outside :func:`handle_signals` nothing is done.
     """
     if not handling():
         yield
@@ -141,11 +151,16 @@ def native_sigint(silence_stdout: bool = True) -> Iterator[None]:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, 1)
         os.close(devnull)
+    _native[1] = 0
+    deadline = 0.0 if seconds is None else time.monotonic() + seconds + OVERRUN_GRACE_SECONDS
+    _native[8:16] = struct.pack("d", deadline)
     _native[0] = 1
     try:
         yield
     finally:
         _native[0] = 0
+        _native[2] = 0
+        _native[8:16] = struct.pack("d", 0.0)
         if saved is not None:
             import ctypes
 
@@ -153,6 +168,11 @@ def native_sigint(silence_stdout: bool = True) -> Iterator[None]:
                 ctypes.CDLL(None).fflush(None)
             os.dup2(saved, 1)
             os.close(saved)
+
+
+def overran() -> bool:
+    """True when the relay stopped the last :func:`native_sigint` solver at its deadline (not a signal)."""
+    return bool(_native[1])
 
 
 def _start_relay(wake_read: int, wake_write: int, out_fd: int) -> int:
@@ -165,10 +185,22 @@ def _start_relay(wake_read: int, wake_write: int, out_fd: int) -> int:
         for sig in HANDLED:
             signal.signal(sig, signal.SIG_IGN)
         os.close(wake_write)
+        skip_sigint = False  # the SIGINT the relay sent itself comes back here: not passed on to the watcher
         while True:
+            ready, _, _ = select.select([wake_read], [], [], 0.1)
+            if not ready:
+                deadline = struct.unpack("d", _native[8:16])[0]
+                if _native[0] and deadline and not _native[1] and time.monotonic() > deadline:
+                    _native[1] = _native[2] = 1  # byte 2: the next SIGINT is the relay's, not a user's
+                    skip_sigint = True
+                    os.kill(parent, signal.SIGINT)
+                continue
             data = os.read(wake_read, 64)
             if not data:
                 break
+            if skip_sigint and signal.SIGINT in data:
+                skip_sigint = False
+                data = data.replace(bytes([signal.SIGINT]), b"", 1)
             for byte in data:
                 if byte == signal.SIGTERM and _native[0]:
                     os.kill(parent, signal.SIGINT)
@@ -193,6 +225,9 @@ def handle_signals(raise_interrupt: bool = False) -> Iterator[None]:
     reset()
 
     def handler(signum: int, frame: object) -> None:
+        if signum == signal.SIGINT and _native[2]:  # the relay's overrun stop reached Python: not a user's stop
+            _native[2] = 0
+            return
         forced = _signum is not None and _first_at is not None and time.monotonic() - _first_at > FORCE_AFTER_SECONDS
         request(signum)
         if raise_interrupt or forced:

@@ -140,3 +140,22 @@ def test_sigterm_on_bench_leaves_no_orphan(tmp_path: Path) -> None:
     assert stopped < STOP_SECONDS
     time.sleep(0.2)
     assert not [pid for pid in children if _alive(pid)], "a child solve outlived the bench"
+
+
+def test_relay_stops_a_native_solver_past_its_deadline_not_as_a_user_stop() -> None:
+    from modcore import interrupt
+
+    with interrupt.handle_signals():
+        stopped: list[bool] = []
+        with interrupt.stoppable(lambda: stopped.append(True)):
+            with interrupt.native_sigint(silence_stdout=False, seconds=0.05):  # the relay's SIGINT comes at ~1.05 s
+                began = time.monotonic()
+                while not interrupt.overran() and time.monotonic() - began < 10:
+                    time.sleep(0.01)
+                time.sleep(0.2)  # the relayed SIGINT reaches the Python handler, which must not take it as a stop
+        assert interrupt.overran() and not interrupt.requested() and not stopped
+        with interrupt.stoppable(lambda: stopped.append(True)):
+            interrupt.request(signal.SIGTERM)
+        assert stopped == [True] and interrupt.requested() and interrupt.exit_code() == 143
+    interrupt.reset()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

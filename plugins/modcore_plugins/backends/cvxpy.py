@@ -271,12 +271,17 @@ class CvxpyBackend(Backend):
                 # "Solution may be inaccurate": the status is read from the solver's own statistics below
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
                 # SCIP's route: SIGINT/SIGTERM stop it by SCIP's own handler (modcore.interrupt), banner silenced
-                with interrupt.native_sigint(silence_stdout=not options.verbose) if solver == "SCIP" \
+                with interrupt.native_sigint(silence_stdout=not options.verbose, seconds=options.time_limit) \
+                        if solver == "SCIP" \
                         else contextlib.nullcontext(), _scip_hooks(seen, deadline) if solver == "SCIP" \
                         else contextlib.nullcontext():
                     problem.solve(solver=solver, verbose=options.verbose, **kwargs)
         except cp.error.SolverError as exc:
             elapsed = time.perf_counter() - start
+            if seen.get("scip_status") == "userinterrupt" and interrupt.overran():
+                return BackendResult(Status.NO_SOLUTION, wall_seconds=elapsed,
+                                     message=f"cvxpy/{solver}: ran past the time limit without a solution; stopped",
+                                     details={"cvxpy_status": "solver_error", "solver_status": "userinterrupt"})
             if seen.get("scip_status") == "userinterrupt":
                 if interrupt.handling() and not interrupt.requested():
                     interrupt.request()  # SCIP's own handler caught the SIGINT: the strategy stops too
@@ -291,7 +296,9 @@ class CvxpyBackend(Backend):
                 details={"cvxpy_status": "solver_error"},
             )
         outcome = self._outcome(model, problem, x, start)
-        if outcome.details.get("solver_status") == "userinterrupt" and interrupt.handling() \
+        if outcome.details.get("solver_status") == "userinterrupt" and interrupt.overran():
+            outcome.message += "; ran past the time limit and was stopped"
+        elif outcome.details.get("solver_status") == "userinterrupt" and interrupt.handling() \
                 and not interrupt.requested():
             interrupt.request()  # SCIP's own handler caught the SIGINT: the strategy stops too
         return outcome

@@ -305,6 +305,7 @@ class CpsatBackend(Backend):
         """One CP-SAT solve of the grid model; its solutions come back as model vectors, best first."""
         from ortools.sat.python import cp_model
 
+        building = time.perf_counter()
         rows = integer_rows(model, gmap)
         objective = integer_objective(model, gmap)
         cp = cp_model.CpModel()
@@ -315,6 +316,8 @@ class CpsatBackend(Backend):
         if warm_start is not None:
             hinted = add_hints(cp, model, gmap, z, warm_start, complete_hint)
         solver = cp_model.CpSolver()
+        if seconds is not None:  # building the grid model in Python counts against the budget (issue 16.2)
+            seconds = max(0.05, seconds - (time.perf_counter() - building))
         self._set_parameters(solver, options, seconds)
         with interrupt.stoppable(solver.stop_search):  # SIGINT/SIGTERM (modcore.interrupt): stop with the best found
             code = solver.solve(cp, _incumbent_callback(model, gmap, self._progress))

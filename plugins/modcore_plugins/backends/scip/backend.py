@@ -96,10 +96,13 @@ class ScipBackend(Backend):
         # under modcore.interrupt SIGINT and SIGTERM stop SCIP by its own handler (misc/catchctrlc), which also
         # stops sub-SCIPs and long LPs where no event reaches Python (the event handler alone took up to 27 s
         # on SQUARE-36); SIGTERM is relayed as SIGINT, SCIP's "pressed CTRL-C" line silenced
-        with interrupt.native_sigint(silence_stdout=not options.verbose):
-            scip.optimize()
+        remaining = None if options.time_limit is None else options.time_limit - (time.perf_counter() - start)
+        with interrupt.native_sigint(silence_stdout=not options.verbose, seconds=remaining):
+            scip.optimize()  # past its limit by interrupt.OVERRUN_GRACE_SECONDS, the relay stops it too
         outcome = self._outcome(scip, model, variables, start)
-        if outcome.details.get("scip_status") == "userinterrupt" and interrupt.handling() and not interrupt.requested():
+        if outcome.details.get("scip_status") == "userinterrupt" and interrupt.overran():
+            outcome.message = "SCIP ran past its time limit and was stopped (status userinterrupt)"
+        elif outcome.details.get("scip_status") == "userinterrupt" and interrupt.handling() and not interrupt.requested():
             interrupt.request()  # SCIP's own handler caught the SIGINT: the strategy stops too
         outcome.root_bound = root.value(scip)
         outcome.incumbents, from_start = trace.finish(scip, outcome.objective, optimize_at - start,
