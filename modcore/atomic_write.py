@@ -230,7 +230,7 @@ def atomic_write_text(target: str | Path, text: str) -> None:
 
 def write_with_fallback(
     target: str | Path,
-    write: Callable[[Path], None],
+    write: Callable[[Path], object],
     what: str = "result",
     fallback_dirs: Iterable[str | Path] | None = None,
 ) -> Written:

@@ -55,8 +55,8 @@ class CapBounds:
 def _scene_path_bound(scene: Scene) -> PathBound:
     """The robot's cost bound through each step ``1 .. T-1`` of ``scene`` (:func:`modcore.encodings.path_bound`)."""
     w = scene.weights
-    return path_bound(scene.robot.start, scene.robot.goal, w.alpha_r, w.alpha_r * w.alpha_re, scene.horizon,
-                      np.arange(1, scene.horizon))
+    start, goal = np.asarray(scene.robot.start, float), np.asarray(scene.robot.goal, float)
+    return path_bound(start, goal, w.alpha_r, w.alpha_r * w.alpha_re, scene.horizon, np.arange(1, scene.horizon))
 
 
 def free_path_cost(scene: Scene) -> float:

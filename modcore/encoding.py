@@ -264,13 +264,14 @@ class CollisionEncoding(Configurable, abc.ABC):
         """Add the separation constraints of ``context`` to ``model``."""
 
 
-def scene_refusal(encoding: CollisionEncoding, scene: Scene, capable: list[str] | None = None) -> str | None:
+def scene_refusal(encoding: CollisionEncoding | type[CollisionEncoding], scene: Scene,
+                  capable: list[str] | None = None) -> str | None:
     """Why ``encoding`` cannot take ``scene`` (an obstacle shape or contacts it does not declare), or None.
 
     Parameters
     ----------
     encoding
-        The encoding (its ``shapes`` and ``contacts``).
+        The encoding or its class (its ``name``, ``shapes`` and ``contacts``).
     scene
         The scene.
     capable

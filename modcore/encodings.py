@@ -42,6 +42,7 @@ terms.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -156,7 +157,7 @@ class SideReach:
     @property
     def pair_needs_encoding(self) -> np.ndarray:
         """``(n, S)``: pairs for which no side always holds."""
-        return ~self.always.any(axis=2)
+        return np.asarray(~self.always.any(axis=2))
 
     @property
     def possible(self) -> np.ndarray:
@@ -507,7 +508,7 @@ def add_tight_big_m(
     xi = model.add_variables(f"{prefix}_side", len(i_idx), binary=True)
     binary_of = np.full(keep.shape, -1, dtype=np.int64)
     binary_of[i_idx, s_idx, j_idx] = xi
-    entries = np.nonzero(keep)
+    entries = cast(Entries, np.nonzero(keep))  # keep is (n, S, 4): three index arrays
     binary, big_m = binary_of[entries], reach.big_m[entries]
     add_side_rows(model, f"{prefix}_separation", context, reach.steps, entries, binary, big_m)
     pairs = np.nonzero(count > 1)
@@ -590,7 +591,8 @@ def add_segment_rows(
     binary_of = np.full(keep.shape, -1, dtype=np.int64)
     binary_of[np.nonzero(with_binary)] = xi
     for reach in (start, end):
-        write = np.nonzero(keep & ~reach.always)  # a side that always holds at this end needs no row there
+        # a side that always holds at this end needs no row there
+        write = cast(Entries, np.nonzero(keep & ~reach.always))
         binary, big_m = binary_of[write], reach.big_m[write]
         add_side_rows(model, f"{prefix}_separation", context, reach.steps, write, binary, big_m)
     add_one_side_rows(model, f"{prefix}_one_side", binary_of[np.nonzero(count > 1)])

@@ -193,7 +193,7 @@ def obstacle_outline(obstacle: ObstacleSpec) -> np.ndarray:
         return np.asarray(obstacle.vertices, float).reshape(-1, 2)
     if obstacle.half_extents is not None:
         return _rectangle(float(obstacle.half_extents[0]), float(obstacle.half_extents[1]))
-    return _square(float(obstacle.radius))
+    return _square(float(obstacle.radius))  # type: ignore[arg-type]  # validated: a square has its radius
 
 
 def footprint_outline(scene: Scene) -> np.ndarray:
@@ -246,13 +246,12 @@ def _deepest_on_segment(start: np.ndarray, end: np.ndarray, normals: np.ndarray,
     """
     intercept = offsets - normals @ start          # g_j(t) = intercept_j - t * slope_j
     slope = normals @ (end - start)
-    candidates = [0.0, 1.0]
     di = intercept[:, None] - intercept[None, :]
     ds = slope[:, None] - slope[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
         crossings = di / ds
     crossings = crossings[np.isfinite(crossings) & (crossings > 0.0) & (crossings < 1.0)]
-    candidates = np.concatenate([candidates, crossings])
+    candidates = np.concatenate([[0.0, 1.0], crossings])
     values = np.min(intercept[None, :] - candidates[:, None] * slope[None, :], axis=1)
     best = int(np.argmax(values))
     return float(values[best]), float(candidates[best])
@@ -350,17 +349,17 @@ def _robot_checks(report: GeometryReport, scene: Scene, robot_xy: np.ndarray, ob
         k = int(np.argmin(at_steps))
         if worst_step is None or at_steps[k] < worst_step.clearance:
             worst_step = Clearance(ROBOT, obstacle.name, k + 1, float(at_steps[k]), point=_point(robot_xy[k]))
-        for k in np.flatnonzero(at_steps < -tol):
+        for hit in np.flatnonzero(at_steps < -tol):
             report.robot_overlaps.append(
-                Clearance(ROBOT, obstacle.name, int(k) + 1, float(at_steps[k]), point=_point(robot_xy[k])))
+                Clearance(ROBOT, obstacle.name, int(hit) + 1, float(at_steps[hit]), point=_point(robot_xy[hit])))
         if len(relative) < 2:
             continue
         along, where = segment_clearance(relative[:-1], relative[1:], region)
         k = int(np.argmin(along))
         if worst_segment is None or along[k] < worst_segment.clearance:
             worst_segment = _along(obstacle.name, robot_xy, k, float(along[k]), float(where[k]))
-        for k in np.flatnonzero(along < -tol):
-            report.corner_cuts.append(_along(obstacle.name, robot_xy, int(k), float(along[k]), float(where[k])))
+        for hit in np.flatnonzero(along < -tol):
+            report.corner_cuts.append(_along(obstacle.name, robot_xy, int(hit), float(along[hit]), float(where[hit])))
     report.robot_at_steps, report.robot_between_steps = worst_step, worst_segment
     report.corner_cuts.sort(key=lambda c: c.clearance)
     if report.robot_overlaps:
@@ -442,9 +441,9 @@ def _pair_segments(report: GeometryReport, scene: Scene, obstacles_xy: np.ndarra
         if worst is None or along[k] < worst.clearance:
             report.obstacles_between_steps = Clearance(obstacles[i].name, obstacles[j].name, k + 1, float(along[k]),
                                                        t=float(where[k]))
-        for k in np.flatnonzero(along < -report.tolerance):
-            report.obstacle_cuts.append(Clearance(obstacles[i].name, obstacles[j].name, int(k) + 1,
-                                                  float(along[k]), t=float(where[k])))
+        for hit in np.flatnonzero(along < -report.tolerance):
+            report.obstacle_cuts.append(Clearance(obstacles[i].name, obstacles[j].name, int(hit) + 1,
+                                                  float(along[hit]), t=float(where[hit])))
     report.obstacle_cuts.sort(key=lambda c: c.clearance)
     if report.continuous_safety and report.obstacle_cuts:
         cut = report.obstacle_cuts[0]

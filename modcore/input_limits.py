@@ -261,8 +261,8 @@ def check_scene_limits(scene: Any) -> None:
         raise fail("obstacle_contacts", f"{len(obstacles):,} obstacles make {pairs:,} contact pairs, the limit is "
                                         f"{MAX_CONTACT_PAIRS:,}")
     for index, obstacle in enumerate(obstacles):
-        name = getattr(obstacle, "name", None)
-        label = f"obstacles[{index}]" + (f" ({clip(name)[1:-1]})" if isinstance(name, str) else "")
+        obstacle_name = getattr(obstacle, "name", None)
+        label = f"obstacles[{index}]" + (f" ({clip(obstacle_name)[1:-1]})" if isinstance(obstacle_name, str) else "")
         _check_fields(obstacle, label, fail)
     if isinstance(horizon, int) and horizon >= 2 and _is_number(tau) and tau > 0:
         _check_derived(scene, fail)

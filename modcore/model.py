@@ -71,7 +71,7 @@ class RowGroup:
     indicator: bool = False
 
 
-def _stack_terms(terms: Iterable[tuple[ArrayLike, np.ndarray]], count: int) -> tuple[np.ndarray, np.ndarray]:
+def _stack_terms(terms: Iterable[tuple[ArrayLike, ArrayLike]], count: int) -> tuple[np.ndarray, np.ndarray]:
     """``(coefficient, index)`` terms broadcast to ``count`` rows: arrays ``(count, n_terms)`` of each."""
     coefs, indices = [], []
     for c, i in terms:
@@ -447,8 +447,8 @@ class MIQPModel:
     def add_objective_rows(
         self,
         name: str,
-        parts: Iterable[tuple[ArrayLike, np.ndarray]],
-        terms: Iterable[tuple[ArrayLike, np.ndarray]],
+        parts: Iterable[tuple[ArrayLike, ArrayLike]],
+        terms: Iterable[tuple[ArrayLike, ArrayLike]],
         lower: ArrayLike,
     ) -> ObjectiveRows:
         """Add cut rows ``sum_t c_t term(x, j_t) + sum_t a_t x[i_t] >= lower`` (see :class:`ObjectiveRows`).

@@ -90,7 +90,7 @@ class Option:
     def type_name(self) -> str:
         """The type as written in a declaration, e.g. ``int | None``."""
         names = {_NONE: "None", object: "any"}
-        return " | ".join(names.get(t) or getattr(t, "__name__", repr(t)) for t in self.types())
+        return " | ".join(names.get(t) or str(getattr(t, "__name__", repr(t))) for t in self.types())
 
     def domain(self) -> str:
         """The domain beyond the type: ``> 0``, ``in [0, 1)``, ``one of 'a', 'b'``; empty when any value of the type goes."""

@@ -244,7 +244,7 @@ def draw_geometry_findings(ax, scene: Scene, result: Result, report: GeometryRep
     for index, overlap in enumerate(report.new_obstacle_overlaps):
         k = overlap.worst_step - 1
         for name in (overlap.first, overlap.second):
-            xy = np.asarray(result.obstacles[name])[k, :2]
+            xy = np.asarray(result.obstacles[name])[k, :2]  # type: ignore[index]  # findings come with a plan
             ax.add_patch(Polygon(obstacle_outline(names[name]) + xy, closed=True, fill=False, ec="red", lw=1.2,
                                  ls="--", zorder=6, label="obstacles overlapping" if index == 0 and name == overlap.first
                                  else None))

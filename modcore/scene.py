@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, NoReturn
 
 from modcore.errors import SceneError
 from modcore.input_limits import check_scene_limits
@@ -169,13 +169,13 @@ class Scene:
         """Obstacle names in scene order."""
         return [o.name for o in self.obstacles]
 
-    def replace(self, **changes: object) -> "Scene":
+    def replace(self, **changes: Any) -> "Scene":
         """A copy with some fields changed, validated again."""
         return dataclasses.replace(self, **changes)
 
     def separation(self, obstacle: ObstacleSpec) -> float:
         """Required square separation ``r_robot + r_i`` for one obstacle (of its bounding square, for a shape)."""
-        return self.robot.radius + obstacle.radius
+        return self.robot.radius + obstacle.radius  # type: ignore[operator]  # validated: every obstacle has one
 
     def separation_sides(self, obstacle: ObstacleSpec) -> tuple["np.ndarray", "np.ndarray"]:
         """The sides ``n_j . (p - o) >= c_j`` keeping the robot's square clear of ``obstacle`` (one per edge of the sum).
@@ -216,7 +216,7 @@ class Scene:
         return separation_sides(first.extents, second.extents)
 
 
-def _fail(scene: Scene, key: str, message: str) -> None:
+def _fail(scene: Scene, key: str, message: str) -> NoReturn:
     raise SceneError(message, source=scene.source, key=key)
 
 
@@ -376,9 +376,9 @@ def _validate_obstacle(scene: Scene, index: int, obstacle: ObstacleSpec, seen: d
         if low > 0 or high < 0:
             _fail(scene, f"{key}.s_bounds.{axis}", f"must contain 0 (standing still), got {[low, high]}")
     state = dict(zip(AXES, obstacle.start_state))
-    axis = _inside(obstacle.bounds, state)
-    if axis is not None:
-        _fail(scene, f"{key}.position", f"lies outside its bounds.{axis} {list(obstacle.bounds[axis])}")
+    outside = _inside(obstacle.bounds, state)
+    if outside is not None:
+        _fail(scene, f"{key}.position", f"lies outside its bounds.{outside} {list(obstacle.bounds[outside])}")
     if obstacle.group is not None and (not isinstance(obstacle.group, str) or not obstacle.group):
         _fail(scene, f"{key}.group", f"must be a non-empty string, got {obstacle.group!r}")
     if obstacle.shape == "polygon" and not obstacle.is_fixed:

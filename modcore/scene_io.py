@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Any, Collection, Mapping
+from typing import Any, Collection, Mapping, overload
 
 from modcore.errors import SceneError
 from modcore.input_limits import check_data_nesting, check_toml_nesting, clip, read_limited_text
@@ -51,7 +51,12 @@ class _Reader:
             raise self.fail(key, "missing required key")
         return default
 
-    def number(self, key: str, default: Any = _MISSING) -> float:
+    @overload
+    def number(self, key: str, default: float = ...) -> float: ...
+    @overload
+    def number(self, key: str, default: None) -> float | None: ...
+
+    def number(self, key: str, default: Any = _MISSING) -> float | None:
         value = self.get(key, default)
         if value is None:
             return value

@@ -123,7 +123,8 @@ def random_scene(
     rng = np.random.default_rng(seed)
     start = (margin, height / 2)
     goal = (width - margin, height / 2)
-    centres, radii = [], []
+    centres: list[tuple[float, float]] = []
+    radii: list[float] = []
     attempts = 0
     while len(centres) < n_obstacles:
         attempts += 1
@@ -344,7 +345,7 @@ def scene_to_toml(scene: Scene, comment: str = "") -> str:
         elif o.half_extents is not None:
             lines.append(f"half_extents = {_pair(o.half_extents)}")
         else:
-            lines.append(f"radius = {_fmt(o.radius)}")
+            lines.append(f"radius = {_fmt(o.radius)}")  # type: ignore[arg-type]  # validated: a square has one
         lines.append(f"s_max = {_fmt(o.s_max)}")
         if o.group is not None:
             lines.append(f'group = "{o.group}"')

@@ -279,10 +279,9 @@ def solve_sub_problem(task: SubProblem, registry: Any = None) -> SubBound:
     result = planner.solve_window(task.scene)
     status = result.status.value
     bound = result.best_bound
-    usable = status in ("optimal", "feasible", "time_limit", "no_solution") and bound is not None
-    if usable and not np.isfinite(bound):
-        usable = False
-    return SubBound(float(bound) if usable else None, status, result.objective, time.perf_counter() - start)
+    usable = status in ("optimal", "feasible", "time_limit", "no_solution")
+    kept = float(bound) if usable and bound is not None and np.isfinite(bound) else None
+    return SubBound(kept, status, result.objective, time.perf_counter() - start)
 
 
 def _solve_in_pool(task: SubProblem) -> SubBound:

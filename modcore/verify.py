@@ -159,7 +159,7 @@ def verify(
         worst = float(np.max(excess))
         report.bound_violation = max(report.bound_violation, worst)
         if worst > tolerance:
-            k, c = np.unravel_index(int(np.argmax(excess)), excess.shape)
+            k, c = map(int, np.unravel_index(int(np.argmax(excess)), excess.shape))
             failures.append(f"{label} out of bounds by {worst:.3g} (step {k + 1}, component {c})")
 
     # Separation at every step.
@@ -171,7 +171,7 @@ def verify(
             if obstacle.shape != "square":
                 normals, offsets = scene.separation_sides(obstacle)
                 clearance[index] = np.max((pos - obstacles[index, :, :2]) @ np.asarray(normals).T - offsets, axis=1)
-        i, k = np.unravel_index(int(np.argmin(clearance)), clearance.shape)
+        i, k = map(int, np.unravel_index(int(np.argmin(clearance)), clearance.shape))
         report.separation_violation = max(0.0, -float(clearance[i, k]))
         report.worst_separation = {
             "obstacle": scene.obstacles[i].name,

@@ -219,7 +219,7 @@ def output_path(
     return check_output_path(target, flag, reading, PLOT_SUFFIXES if figure else None)
 
 
-def save_output(target: Path, write: Callable[[Path], None], what: str) -> str:
+def save_output(target: Path, write: Callable[[Path], object], what: str) -> str:
     """Write an output atomically, or to a named fallback file if that fails; the line that says where.
 
     Parameters

@@ -6,6 +6,7 @@ import argparse
 import shutil
 import sys
 import textwrap
+from typing import Any
 
 from modcore.cli.common import EXIT_BAD_INPUT, EXIT_SOLVED
 
@@ -68,6 +69,7 @@ def _show(registry, name: str, kind: str | None) -> int:  # type: ignore[no-unty
     for i, entry in enumerate(entries):
         if i:
             print()
+        fields: tuple[tuple[str, Any], ...]
         fields = (("kind", entry.kind), ("name", entry.name), ("plugin", entry.source), ("status", _status(entry)),
                   ("class", f"{entry.cls.__module__}.{entry.cls.__qualname__}"),
                   ("description", getattr(entry.cls, "description", "")))

@@ -125,8 +125,9 @@ class PluginRegistry:
         name = getattr(cls, "name", None)
         if not isinstance(name, str) or not name:
             raise PluginError(f"plugin {self.source!r} registered {cls.__name__} as a {kind} without a name")
-        if getattr(cls, "__abstractmethods__", None):
-            missing = ", ".join(sorted(cls.__abstractmethods__))
+        abstract = getattr(cls, "__abstractmethods__", None)
+        if abstract:
+            missing = ", ".join(sorted(abstract))
             raise PluginError(f"plugin {self.source!r}: {kind} {name!r} does not implement {missing}")
         aliases = vars(cls).get("aliases", ())
         if isinstance(aliases, str) or not all(isinstance(a, str) and a for a in aliases):

@@ -117,6 +117,7 @@ def check_state_layout_declared(subject: Subject) -> str:
             f"`{label}` must be a non-empty tuple of strings, got {names!r}"
         )
         assert len(set(names)) == len(names), f"`{label}` repeats a name: {names!r}"
+    assert isinstance(states, tuple) and isinstance(controls, tuple)  # checked above (narrows them for mypy)
     nx = len(states)
     pose, position = tuple(getattr(cls, "pose_indices", ())), tuple(getattr(cls, "position_indices", ()))
     assert pose and all(isinstance(i, int) and 0 <= i < nx for i in pose) and len(set(pose)) == len(pose), (

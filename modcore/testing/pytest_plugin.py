@@ -129,5 +129,6 @@ def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config
                                          plugin_name=name, kind=config.getoption("modcore_kind"), expected=expected)
         checks = list(suite.collect())
         # Report the suite as collected, so that pytest's "collected N items" counts the checks.
-        config.hook.pytest_collectreport(report=pytest.CollectReport(suite.nodeid, "passed", None, checks))
+        collected: list[pytest.Item | pytest.Collector] = list(checks)
+        config.hook.pytest_collectreport(report=pytest.CollectReport(suite.nodeid, "passed", None, collected))
         items.extend(checks)

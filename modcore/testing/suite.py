@@ -217,8 +217,8 @@ def _raising_frame(exc: BaseException) -> traceback.FrameSummary:
     """
     frames = traceback.extract_tb(exc.__traceback__)
     libraries = [sysconfig.get_paths()["stdlib"]] + [
-        os.path.dirname(module.__file__) for name in ("numpy", "scipy")
-        if (module := sys.modules.get(name)) is not None and getattr(module, "__file__", None)
+        os.path.dirname(path) for name in ("numpy", "scipy")
+        if (module := sys.modules.get(name)) is not None and (path := getattr(module, "__file__", None))
     ]
     own = [f for f in frames if not any(f.filename.startswith(root + os.sep) for root in libraries)]
     return (own or frames)[-1]
