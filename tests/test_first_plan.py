@@ -125,3 +125,15 @@ def test_no_time_limit_is_the_plain_exact_solve() -> None:
     result = modcore.solve(scene, slicing_options={"first_plan": "always"})
     assert result.status is Status.OPTIMAL and "first_plan" not in result.slicing
     assert "warm_start" not in result.slicing
+
+
+@pytest.mark.solver
+def test_a_long_horizon_past_the_window_share_is_held_still_in_one_piece() -> None:
+    scene = dataclasses.replace(crowded_scene(), horizon=400)
+    began = time.perf_counter()
+    result = modcore.solve(scene, time_limit=1.0, slicing_options={"first_plan": "always"})
+    seconds = time.perf_counter() - began
+    assert result.status is Status.FEASIBLE and result.verification["ok"], result.message
+    record = result.slicing["warm_start"]
+    assert record["still"] >= 1 and sum(record["windows"]) == scene.horizon - 1
+    assert seconds <= 1.1 * 1.0 + 2.0 + 1.0  # + 1 s: verifying and checking 400 steps of 24 obstacles

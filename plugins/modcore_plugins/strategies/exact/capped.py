@@ -314,8 +314,9 @@ def _no_worse_than(exact: Result, warm: Result) -> Result:
 
 # ---- the fast first plan (incumbent = "windows") ------------------------------------------------
 
-EXACT_SECONDS_PER_VARIABLE = 1e-4
-"""Seconds a backend takes to read one variable of the full model (pyscipopt: about 3 s for ROBOT-74's 37,222)."""
+EXACT_SECONDS_PER_VARIABLE = 2e-4
+"""Seconds a backend takes to read one variable of the full model, with room: pyscipopt took about 3 s for
+ROBOT-74's 37,222 on the loaded machine, and the exact round with 10 s left ran 2-4 s over (issue 16.4)."""
 
 
 def exact_phase_seconds(scene: Scene) -> float:
@@ -374,8 +375,14 @@ def first_plan_windows(
         left = None if deadline is None else deadline - time.perf_counter()
         part: Result | None = None
         if (left is not None and left <= 0) or interrupt.requested():  # spent, or SIGINT/SIGTERM: no new solve
-            part = standing_still(sub, dynamics)
-            how["still"] += part is not None
+            rest = sub_scene(scene, transitions - position + 1, robot_state, obstacle_states)
+            part = standing_still(rest, dynamics)  # the whole rest at once: a long horizon is not walked through
+            if part is not None:
+                sub, length = rest, transitions - position
+                how["still"] += 1
+            elif interrupt.requested() or _overall_left(solver) <= 0:
+                return _no_plan(scene, f"no time left at step {position + 1} and the robot cannot stop there"), \
+                    {**how, "seconds": round(time.perf_counter() - begin, 3)}
         if part is None and not interrupt.requested():
             windows_left = math.ceil((transitions - position) / length)
             limit = window_seconds if left is None else max(MIN_WINDOW_SECONDS, min(window_seconds, left / windows_left))
@@ -443,6 +450,13 @@ def first_plan_windows(
     if not report.ok:
         return _no_plan(scene, "the joined first plan failed verification: " + "; ".join(report.failures)), record
     return plan, record
+
+
+def _overall_left(solver: WindowSolver) -> float:
+    """Seconds left of the whole solve's limit (the Planner's ``remaining_seconds``; infinite when unknown)."""
+    remaining = getattr(solver, "remaining_seconds", None)
+    left = remaining() if callable(remaining) else None
+    return float("inf") if left is None else float(left)
 
 
 def _no_plan(scene: Scene, why: str) -> Result:
