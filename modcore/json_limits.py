@@ -57,7 +57,7 @@ def json_depth(data: bytes) -> int:
     step = (np.isin(codes, (0x5B, 0x7B))).astype(np.int64) - np.isin(codes, (0x5D, 0x7D)).astype(np.int64)
     if not step.size:
         return 0
-    return int(max(0, np.max(np.cumsum(step))))
+    return max(0, int(np.max(np.cumsum(step))))
 
 
 def loads_limited(data: bytes | str, source: str, max_depth: int = MAX_JSON_DEPTH) -> Any:

@@ -184,17 +184,17 @@ def add_presolve_rows(model: MIQPModel, context: CollisionContext, side_binary: 
     lb, ub = model.lb, model.ub
     position = context.obstacle_position  # (n, T, 2)
     R = np.asarray(context.separation, float)
-    for i in range(n):
-        for j in range(i + 1, n):
+    for first in range(n):
+        for j in range(first + 1, n):
             for a in range(4):
                 axis, sign, b = SIDE_AXIS[a], SIDE_SIGN[a], OPPOSITE_SIDE[a]
-                # side a of i and side b of j both hold => sign (o_j - o_i)[axis] >= R_i + R_j.
-                diff_max = np.where(sign > 0, ub[position[j, :, axis]] - lb[position[i, :, axis]],
-                                    ub[position[i, :, axis]] - lb[position[j, :, axis]])
-                steps = np.flatnonzero(has[i, :, a] & has[j, :, b] & (diff_max < R[i] + R[j] - TOLERANCE))
+                # side a of i (first) and side b of j both hold => sign (o_j - o_i)[axis] >= R_i + R_j.
+                diff_max = np.where(sign > 0, ub[position[j, :, axis]] - lb[position[first, :, axis]],
+                                    ub[position[first, :, axis]] - lb[position[j, :, axis]])
+                steps = np.flatnonzero(has[first, :, a] & has[j, :, b] & (diff_max < R[first] + R[j] - TOLERANCE))
                 if steps.size:
-                    model.add_rows(f"{name}_pair", [(1.0, side_binary[i, steps, a]), (1.0, side_binary[j, steps, b])],
-                                   lower=1.0)
+                    model.add_rows(f"{name}_pair",
+                                   [(1.0, side_binary[first, steps, a]), (1.0, side_binary[j, steps, b])], lower=1.0)
                     report.pair_rows += int(steps.size)
     # Fixings by propagation over the possible sides.
     reach = side_reach(model, context, np.arange(T))

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -268,6 +269,8 @@ def check_steps_compose(subject: Subject) -> str:
 def check_matches_spec_model(subject: Subject) -> str:
     """The matrices and indices equal the spec's model it implements (eqs. robot_model1, robot_model2, obs_dyn)."""
     dyn, spec = subject.make(), spec_model_of(subject.cls)
+    pose: tuple[int, ...]
+    position: tuple[int, ...]
     assert spec in SPEC_MODELS, f"spec_model {spec!r} is not a model of the spec; known: {', '.join(SPEC_MODELS)}"
     if spec == OBSTACLE_MODEL:
         assert isinstance(dyn, ObstacleDynamics), f"only an ObstacleDynamics can implement the spec's {spec!r}"
@@ -434,7 +437,7 @@ def _layout_problems(dyn: LinearDynamics) -> list[str]:
     return []
 
 
-def _case_problems(dyn: LinearDynamics, case: _Case) -> tuple[list[str], list[str]]:
+def _case_problems(dyn: RobotDynamics | ObstacleDynamics, case: _Case) -> tuple[list[str], list[str]]:
     """The components of one robot or obstacle whose bounds are not the scene's, and hints at the cause."""
     nx, nu = dyn.state_dim, dyn.control_dim
     lo, hi = (np.asarray(v, float) for v in dyn.state_bounds(case.spec))  # type: ignore[arg-type]
@@ -452,7 +455,8 @@ def _case_problems(dyn: LinearDynamics, case: _Case) -> tuple[list[str], list[st
     elif any((w_lo == 0 < w_hi and g_lo < 0) or (w_lo < 0 == w_hi and g_hi > 0)
              for w_lo, w_hi, g_lo, g_hi in zip(want_ulo, want_uhi, ulo, uhi)):
         hints = ["a one-way velocity limit (s_bounds with 0 at one end) is made two-way"]
-    start = np.asarray(dyn.initial_state(case.spec), float)  # type: ignore[arg-type]
+    initial: np.ndarray = dyn.initial_state(case.spec)  # type: ignore[arg-type]
+    start = np.asarray(initial, float)
     if not (np.all(lo - BOUND_TOLERANCE <= start) and np.all(start <= hi + BOUND_TOLERANCE)):
         problems.append(f"the initial state {start.tolist()} lies outside the state bounds")
     return problems, hints
@@ -478,7 +482,7 @@ def check_bounds_follow_scene(subject: Subject) -> str:
             lines.append(f"{case.label}: {'; '.join(wrong)}")
             causes += [h for h in hints if h not in causes]
     if robot and lines and "u_max and v_max are swapped" not in causes:
-        hint = _control_hint([(c.spec.u_max, np.asarray(dyn.control_bounds(c.spec)[1], float))  # type: ignore[arg-type]
+        hint = _control_hint([(cast(RobotSpec, c.spec).u_max, np.asarray(dyn.control_bounds(c.spec)[1], float))
                               for c in cases])
         causes += [hint] if hint else []
     assert not lines, (
@@ -502,6 +506,7 @@ def check_bounds_follow_scene(subject: Subject) -> str:
 def check_initial_state_follows_scene(subject: Subject) -> str:
     """The state at step 1 is the scene's: ``start_state`` when given, else the start position with the rest 0."""
     dyn = subject.make()
+    cases: list[tuple[str, RobotSpec | ObstacleSpec, np.ndarray]]
     if isinstance(dyn, RobotDynamics):
         nx, position = dyn.state_dim, list(dyn.position_indices)
         plain = RobotSpec(subject.name, 0.2, (0.5, -0.25), (3.0, 0.0), 1.0)
@@ -599,8 +604,8 @@ def _scene_bound_failures(solve: Solve, robot_dyn: RobotDynamics) -> tuple[list[
                             f"reaches {v:.4g} > v_max = {spec.v_max:g}")
         active.append(f"max |v| = {v:.4g} of v_max {spec.v_max:g}")
     for i, obstacle in enumerate(scene.obstacles):
-        lo, hi, _, slo, shi, _ = _expected_obstacle_bounds(obstacle)
-        for axis, over in zip(AXES, _excess(traj.obstacles[i], lo, hi)):
+        olo, ohi, _, slo, shi, _ = _expected_obstacle_bounds(obstacle)
+        for axis, over in zip(AXES, _excess(traj.obstacles[i], olo, ohi)):
             if over > BOUND_TOLERANCE:
                 failures.append(f"obstacle {obstacle.name!r} {axis} leaves its bounds.{axis} by {over:.3g}")
         for axis, over in zip(AXES, _excess(traj.velocities[i], slo, shi)):

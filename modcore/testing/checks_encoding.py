@@ -144,7 +144,8 @@ def check_handles_no_obstacles(subject: Subject) -> str:
     assert err <= EXACTNESS_TOLERANCE, (
         f"free_path (no obstacle): expected J* = {ref.objective:.10g} (closed form 80/101), got J = {J:.10g} "
         f"(rel. {err:.1e}); " + ("with no obstacle something the encoding adds still constrains the robot"
-                                 if J > ref.objective else "below the closed form: the encoding changed the objective")
+                                 if J > ref.objective  # type: ignore[operator]  # J and J* are both numbers here
+                                 else "below the closed form: the encoding changed the objective")
     )
     return f"J = {J:.8g} = 80/101"
 
@@ -445,11 +446,11 @@ def _cut_problems(model: MIQPModel, n_variables: int) -> list[str]:
             problems.append(f"cone rows {rows.name!r}: a weight is not finite")
         if indices.size and (indices.min() < 0 or indices.max() >= n_variables):
             problems.append(f"cone rows {rows.name!r}: a variable index is out of range")
-    for rows in model.objective_rows:
-        if not (np.all(np.isfinite(rows.coef)) and np.all(np.isfinite(rows.linear.data))):
-            problems.append(f"objective rows {rows.name!r}: a coefficient is not finite")
-        if np.any(np.isnan(rows.lower)) or np.any(np.isposinf(rows.lower)):
-            problems.append(f"objective rows {rows.name!r}: a lower side is NaN or +inf (the cut can never hold)")
+    for objective in model.objective_rows:
+        if not (np.all(np.isfinite(objective.coef)) and np.all(np.isfinite(objective.linear.data))):
+            problems.append(f"objective rows {objective.name!r}: a coefficient is not finite")
+        if np.any(np.isnan(objective.lower)) or np.any(np.isposinf(objective.lower)):
+            problems.append(f"objective rows {objective.name!r}: a lower side is NaN or +inf (the cut can never hold)")
     return problems
 
 

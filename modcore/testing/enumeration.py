@@ -206,7 +206,7 @@ class _Problem:
         self.scene = scene
         self.model = spec_robot_model(scene.robot.model, scene.tau)
         self.layout = lay = _Layout(scene, self.model)
-        self.separation = np.array([scene.robot.radius + o.radius for o in scene.obstacles], float)
+        self.separation = np.array([scene.separation(o) for o in scene.obstacles], float)
         self.pairs = separation_pairs(scene)
         self.continuous = bool(getattr(scene, "continuous_safety", False))
         self.P, self.q, self.constant = self._objective()
@@ -231,7 +231,8 @@ class _Problem:
 
     def _groups(self) -> None:
         """Equal velocities for the members of one rigid group."""
-        lay, first_of = self.layout, {}
+        lay = self.layout
+        first_of: dict[str, int] = {}
         for i, obstacle in enumerate(self.scene.obstacles):
             if obstacle.group is None:
                 continue
@@ -247,7 +248,9 @@ class _Problem:
 
         def square_of_difference(i: int, j: int, weight: float) -> None:  # weight * (x_i - x_j)^2
             for r, c, v in ((i, i, 1), (j, j, 1), (i, j, -1), (j, i, -1)):
-                rows.append(r), cols.append(c), vals.append(2 * weight * v)
+                rows.append(r)
+                cols.append(c)
+                vals.append(2 * weight * v)
 
         for k in range(scene.horizon - 1):
             for c in self.model.pose:
@@ -255,12 +258,16 @@ class _Problem:
         goal_weight = w.alpha_r * w.alpha_re
         for c, g in zip(self.model.position, scene.robot.goal):
             j = lay.robot[-1, c]
-            rows.append(j), cols.append(j), vals.append(2 * goal_weight)
+            rows.append(j)
+            cols.append(j)
+            vals.append(2 * goal_weight)
             q[j] -= 2 * goal_weight * g
         constant = goal_weight * float(np.sum(np.square(scene.robot.goal)))
         for i, obstacle in enumerate(scene.obstacles):
             for j in lay.velocities[i].reshape(-1):
-                rows.append(j), cols.append(j), vals.append(2 * w.alpha_o * obstacle.weight * scene.tau)
+                rows.append(j)
+                cols.append(j)
+                vals.append(2 * w.alpha_o * obstacle.weight * scene.tau)
         P = sp.csc_matrix((vals, (rows, cols)), shape=(lay.size, lay.size))
         return P, q, constant
 
@@ -337,7 +344,9 @@ class _Problem:
         data, ri, ci, rhs = [], [], [], np.empty(len(rows))
         for r, (coef, value) in enumerate(rows):
             for c, v in coef.items():
-                ri.append(r), ci.append(c), data.append(v)
+                ri.append(r)
+                ci.append(c)
+                data.append(v)
             rhs[r] = value
         A = sp.csc_matrix((data, (ri, ci)), shape=(len(rows), self.layout.size))
         settings = clarabel.DefaultSettings()
