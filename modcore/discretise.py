@@ -336,8 +336,8 @@ def build_grid_map(
     seeds.update({k: float(v) for k, v in (block_grids or {}).items()})
     class_grids = _class_grids(model, a, class_of, continuous, grid, seeds)
     grids = np.ones(model.n_variables)
-    for j in np.flatnonzero(continuous):
-        grids[j] = class_grids[class_of[j]]
+    for col in np.flatnonzero(continuous):
+        grids[col] = class_grids[class_of[col]]
     if center is None:
         offset = _offsets(model, a, grids, continuous, lb)
     else:
@@ -487,10 +487,10 @@ def _offsets(model: MIQPModel, a: sp.csr_matrix, grids: np.ndarray, continuous: 
             c = coefs[cols == j].sum()
             rest = float(coefs[cols != j] @ offset[cols[cols != j]])
             settle(j, (model.row_lower[equal[i]] - rest) / c)
-        j = next_pick()
-        if j is None:
+        pick = next_pick()
+        if pick is None:
             return offset
-        settle(j, 0.0)
+        settle(pick, 0.0)
 
 
 # ---- rows and objective ------------------------------------------------------------------------------

@@ -89,7 +89,7 @@ def release_binaries(model: MIQPModel, x: np.ndarray, tolerance: float = 1e-9) -
     continuous_rows = np.asarray((abs(model.A) @ (~model.binary).astype(float)) > 0).reshape(-1)
     activity = model.A @ x
     scale = 1.0 + np.abs(activity)
-    candidates = []
+    candidates: list[tuple[float, int]] = []
     for j in np.flatnonzero(binary & free_cost):
         rows, coefs = a.indices[a.indptr[j]:a.indptr[j + 1]], a.data[a.indptr[j]:a.indptr[j + 1]]
         delta = 1.0 - 2.0 * x[j]  # +1 for 0 -> 1, -1 for 1 -> 0
@@ -103,17 +103,17 @@ def release_binaries(model: MIQPModel, x: np.ndarray, tolerance: float = 1e-9) -
         candidates.append((float(slack.min()) if slack.size else np.inf, int(j)))
     ind_rows = np.flatnonzero(indicator >= 0)
     ind_values = model.row_indicator_value
-    for _, j in sorted(candidates):
-        rows, coefs = a.indices[a.indptr[j]:a.indptr[j + 1]], a.data[a.indptr[j]:a.indptr[j + 1]]
-        new_value = 1.0 - x[j]
-        new_activity = activity[rows] + coefs * (new_value - x[j])
+    for _, flip in sorted(candidates):
+        rows, coefs = a.indices[a.indptr[flip]:a.indptr[flip + 1]], a.data[a.indptr[flip]:a.indptr[flip + 1]]
+        new_value = 1.0 - x[flip]
+        new_activity = activity[rows] + coefs * (new_value - x[flip])
         ok = np.all(new_activity >= lower[rows] - tolerance * scale[rows]) and np.all(
             new_activity <= upper[rows] + tolerance * scale[rows]
         )
-        switched_on = ind_rows[(indicator[ind_rows] == j) & (ind_values[ind_rows] == new_value)]
+        switched_on = ind_rows[(indicator[ind_rows] == flip) & (ind_values[ind_rows] == new_value)]
         if ok and switched_on.size == 0:
             activity[rows] = new_activity
-            x[j] = new_value
+            x[flip] = new_value
     return x
 
 

@@ -138,7 +138,9 @@ def _clip_xy(point: Sequence[float], bounds: Any) -> tuple[float, float]:
 
 def join_trajectories(parts: Sequence[Result]) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Join window results that share boundary states into one trajectory."""
-    robot = np.concatenate([parts[0].robot] + [p.robot[1:] for p in parts[1:]])  # type: ignore[index]
+    # every joined window has a plan (its arrays are not None)
+    first: np.ndarray = parts[0].robot  # type: ignore[assignment]
+    robot = np.concatenate([first] + [p.robot[1:] for p in parts[1:]])  # type: ignore[index]
     controls = np.concatenate([p.controls for p in parts])  # type: ignore[misc]
     names = list((parts[0].obstacles or {}).keys())
     obstacles = {
@@ -285,7 +287,8 @@ def slice_costs(scene: Scene, result: Result, lengths: Sequence[int], dynamics: 
     The shares of a trajectory over the same ``lengths`` add up to its ``J``;
     for the exact optimum they are the paper's ``J*_{(i-1)T'+1 -> iT'}``.
     """
-    steps = step_costs(scene, result.robot, result.obstacle_array(scene), dynamics.pose_indices, dynamics.position_indices)
+    steps = step_costs(scene, result.robot,  # type: ignore[arg-type]  # the costs of a result with a plan
+                       result.obstacle_array(scene), dynamics.pose_indices, dynamics.position_indices)
     shares, begin = [], 0
     for index, length in enumerate(lengths):
         shares.append(steps.totals(scene, slice(begin, begin + length), with_goal=index == len(lengths) - 1))

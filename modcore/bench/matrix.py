@@ -304,7 +304,8 @@ def apply_axes(scene: Scene, robot_model: str | None, alpha_o: float | None,
         if robot_model == "double_integrator" and robot.v_max is None:
             robot = dataclasses.replace(robot, v_max=robot.u_max)
     if overrides:
-        robot = dataclasses.replace(robot, **{k: float(v) for k, v in overrides.items()})
+        numbers: dict[str, Any] = {k: float(v) for k, v in overrides.items()}
+        robot = dataclasses.replace(robot, **numbers)
     changes: dict[str, Any] = {}
     if robot is not scene.robot:
         changes["robot"] = robot

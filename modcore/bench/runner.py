@@ -103,16 +103,16 @@ def run_isolated(cell_data: dict[str, Any], on_message: Callable[[dict[str, Any]
         killed = False
         rusage = None
         while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            pid, wait_status, usage = os.wait4(proc.pid, os.WNOHANG)
             if pid:
-                proc.returncode = os.waitstatus_to_exitcode(status)
+                proc.returncode = os.waitstatus_to_exitcode(wait_status)
                 rusage = usage
                 break
             if timeout is not None and time.perf_counter() - started > timeout:
                 _kill_group(proc)
                 killed = True
-                _, status, rusage = os.wait4(proc.pid, 0)
-                proc.returncode = os.waitstatus_to_exitcode(status)
+                _, wait_status, rusage = os.wait4(proc.pid, 0)
+                proc.returncode = os.waitstatus_to_exitcode(wait_status)
                 break
             time.sleep(POLL_SECONDS)
         with _LIVE_LOCK:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import json
+import os
 import sqlite3
 import tomllib
 import zlib
@@ -89,7 +90,7 @@ def _now() -> str:
 class Store:
     """An SQLite file of bench runs (created with its table when missing)."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         if self.path.parent and not self.path.parent.exists():
             self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -758,7 +758,8 @@ def check_answers_each_model(subject: Subject) -> str:
     """Two models with the same name and size but different data, one instance: each gets its own optimum."""
     backend = subject.make()
     options = SolveOptions(time_limit=REFERENCE_TIME_LIMIT)
-    notes, sizes = [], set()
+    notes: list[str] = []
+    sizes: set[tuple[int, int, int]] = set()
     for name in ("one_obstacle", "fixed_obstacle"):
         ref = reference_problem(name)
         solve = _solve(subject, ref.scene, options, backend=backend, rename="same_name")
@@ -1003,7 +1004,7 @@ class CutsProbe(_Probe):
         floor = self.options["objective_floor"]
         if floor is not None and model.is_separable:
             terms = np.flatnonzero((model.P.diagonal() != 0) | (model.q != 0))
-            model.add_objective_rows("probe_objective_floor", [(1.0, j) for j in terms], [],
+            model.add_objective_rows("probe_objective_floor", [(1.0, int(j)) for j in terms], [],
                                      [floor - CUT_MARGIN * abs(floor) - model.constant])
         robot = context.robot_position
         for axis, scaled in ((0, True), (1, False)):

@@ -46,6 +46,7 @@ from modcore.backend import Status
 from modcore.config import SolveConfig
 from modcore.planner import Planner
 from modcore.plugin import PluginRegistry
+from modcore.progress import ProgressCallback
 from modcore.result import Result
 from modcore.scene import AXES, Scene, Weights
 from modcore.slicing import slice_costs
@@ -59,7 +60,7 @@ from modcore.testing.harness import (
     relative_error,
 )
 from modcore.testing.references import reference_problem
-from modcore.testing.suite import Check, make_check
+from modcore.testing.suite import Check, CheckFunction, make_check
 from modcore.verify import verify
 
 TIME_LIMIT = 120.0
@@ -121,8 +122,8 @@ def is_exact(subject: Subject) -> bool:
 
 def slicing_checks(subject: Subject) -> list[Check]:
     """The checks of a slicing strategy: by what it declares (``exact``; the epsilon bound if ``epsilon_bounded``)."""
-    functions = [check_one_slice_equals_unsliced, check_joined_trajectory_verified, check_windows_continue,
-                 check_windows_keep_the_scene]
+    functions: list[CheckFunction] = [check_one_slice_equals_unsliced, check_joined_trajectory_verified,
+                                      check_windows_continue, check_windows_keep_the_scene]
     functions += [check_exact_for_every_m] if is_exact(subject) else [check_joins_m_windows, check_slice_records]
     functions.append(check_not_below_optimum)
     if getattr(subject.cls, "epsilon_bounded", True):
@@ -185,11 +186,11 @@ class RecordingPlanner(Planner):
         self._began = time.perf_counter()
         self.strategy = _Returning(self.strategy, self)  # type: ignore[assignment]
 
-    def solve(self, scene: Scene) -> Result:
+    def solve(self, scene: Scene, on_progress: ProgressCallback | None = None) -> Result:
         """The planner's solve, with the record started afresh."""
         self.windows, self.returned = [], None
         self._began = time.perf_counter()
-        return super().solve(scene)
+        return super().solve(scene, on_progress)
 
     def solve_window(self, scene: Scene, *args: Any, **kwargs: Any) -> Result:  # type: ignore[override]
         """The planner's ``solve_window``, recorded (and padded to its limit when asked)."""
@@ -1008,7 +1009,8 @@ def check_reports_no_solution(subject: Subject, cases: tuple[tuple[str, int], ..
     Never a crash, never a made-up plan.
     """
     notes, failures = [], []
-    runs = [(problem, m, None, NO_SOLUTION_STATUSES) for problem, m in cases]
+    runs: list[tuple[str, int, int | None, tuple[Status, ...]]] = [
+        (problem, m, None, NO_SOLUTION_STATUSES) for problem, m in cases]
     if not is_exact(subject):
         runs.append((error_case[0], error_case[1], error_case[2], (Status.ERROR,)))
     for problem, m, fail, expected in runs:
