@@ -64,7 +64,7 @@ def _json_default(value: Any) -> Any:
 def run_cell(cell_data: dict[str, Any], send: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
     """Solve one cell in this process; return its record (see :mod:`modcore.bench.store`)."""
     cell = Cell.from_dict(cell_data)
-    state = {"phase": "loading", "started": time.perf_counter()}
+    state: dict[str, Any] = {"phase": "loading", "started": time.perf_counter()}
     stop = threading.Event()
 
     def beat() -> None:
