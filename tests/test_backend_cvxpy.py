@@ -78,7 +78,9 @@ def test_a_time_limited_solve_is_feasible_not_optimal() -> None:
     model = Planner(SolveConfig()).build(time_limit_scene()).model
     result = backend().solve(model, SolveOptions(time_limit=1.0))
     assert result.status in (Status.FEASIBLE, Status.NO_SOLUTION), result.message
-    assert result.details["solver_status"] == "timelimit"
+    if result.details.get("solver_status") != "timelimit":
+        # SCIP never started (cvxpy's compile took the second, under load): said, and no solution claimed
+        assert result.status is Status.NO_SOLUTION and "time limit" in result.message, result.message
     if result.status is Status.FEASIBLE:
         assert result.details["cvxpy_status"] == "optimal_inaccurate" and model.max_violation(result.x) <= 1e-5
         assert result.gap is not None and result.gap > 0

@@ -356,7 +356,7 @@ def test_one_window_for_m_2_fails_only_the_m_windows_checks() -> None:
     (slicings.ForgetsRobotModelSlicing, "check_result_describes_the_solve", "robot_model = None, not the scene's"),
     (slicings.DividesNoLimitSlicing, "check_shares_time_limit", "(with no time limit: solver.time_limit is None)"),
     (slicings.ReprovesOneSliceSlicing, "check_shares_time_limit",
-     "corridor_small, m = 1: window 2 of 2 was given time_limit = 2 s"),
+     "corridor_small, m = 1: window 2 of 2 solved was given time_limit = 2 s"),
     (slicings.OneSliceThroughLoopSlicing, "check_one_slice_equals_unsliced",
      "one_obstacle, m = 1: reported feasible (J = 1.2038815), the unsliced solve optimal"),
     (slicings.ObstaclesOneStepStaleSlicing, "check_windows_continue", "corridor_small, m = 5: the strategy raised "

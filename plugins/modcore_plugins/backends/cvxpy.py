@@ -293,7 +293,7 @@ class CvxpyBackend(Backend):
                 Status.NO_SOLUTION if stopped else Status.ERROR,
                 wall_seconds=elapsed,
                 message=f"cvxpy/{solver}: {exc}" + (" (time limit reached without a solution)" if stopped else ""),
-                details={"cvxpy_status": "solver_error"},
+                details={"cvxpy_status": "solver_error", "solver_status": seen.get("scip_status")},
             )
         outcome = self._outcome(model, problem, x, start)
         if outcome.details.get("solver_status") == "userinterrupt" and interrupt.overran():
