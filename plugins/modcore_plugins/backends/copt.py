@@ -33,6 +33,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.row_forms import EQUAL, GREATER_EQUAL, LESS_EQUAL, indicator_rows, plain_rows_by_sense
 from modcore.progress import fires_start_and_end
 
 SIZE_LIMITED_VARIABLES = 2000
@@ -165,28 +166,19 @@ class CoptBackend(Backend):
         import coptpy as cp
         from coptpy import COPT
 
+        senses = {EQUAL: COPT.EQUAL, GREATER_EQUAL: COPT.GREATER_EQUAL, LESS_EQUAL: COPT.LESS_EQUAL}
         a = model.A.tocsr()
-        lower, upper, indicator, value = model.row_lower, model.row_upper, model.row_indicator, model.row_indicator_value
-        plain = indicator < 0
-        equal = plain & np.isfinite(lower) & (lower == upper)
-        for mask, sense, side in ((equal, COPT.EQUAL, lower), (plain & ~equal & np.isfinite(lower), COPT.GREATER_EQUAL, lower),
-                                  (plain & ~equal & np.isfinite(upper), COPT.LESS_EQUAL, upper)):
-            rows = np.flatnonzero(mask)
-            if rows.size:
-                copt.addMConstr(a[rows], x, sense, side[rows])
-        for r in np.flatnonzero(~plain):
-            begin, end = a.indptr[r], a.indptr[r + 1]
-            binary, active = x[int(indicator[r])].item(), int(value[r] == 1)
-            if begin == end:  # a constant row: it always holds, or it forbids its binary's value
-                if lower[r] > 0 or upper[r] < 0:
-                    copt.addConstr(binary == (0.0 if active else 1.0))
+        for sense, rows, side in plain_rows_by_sense(model):
+            copt.addMConstr(a[rows], x, senses[sense], side)
+        for row in indicator_rows(model):
+            binary = x[row.binary].item()
+            if row.forbids:
+                copt.addConstr(binary == (0.0 if row.active else 1.0))
                 continue
             expr = cp.LinExpr()
-            expr.addTerms([x[int(j)].item() for j in a.indices[begin:end]], a.data[begin:end].tolist())
-            sides = [(COPT.EQUAL, lower[r])] if math.isfinite(lower[r]) and lower[r] == upper[r] else \
-                [(s, v) for s, v in ((COPT.GREATER_EQUAL, lower[r]), (COPT.LESS_EQUAL, upper[r])) if math.isfinite(v)]
-            for sense, side in sides:
-                copt.addGenConstrIndicator(binary, active, expr, sense, float(side))
+            expr.addTerms([x[int(j)].item() for j in row.columns], row.coefficients.tolist())
+            for sense, side in row.sides:
+                copt.addGenConstrIndicator(binary, int(row.active), expr, senses[sense], side)
 
     @staticmethod
     def _add_objective(copt: Any, model: MIQPModel, x: Any) -> None:

@@ -31,6 +31,7 @@ from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
 from modcore.options import Option
 from modcore.plugin import hookimpl
+from modcore.row_forms import EQUAL, GREATER_EQUAL, LESS_EQUAL, indicator_rows, plain_rows_by_sense
 from modcore.progress import ProgressReporter
 
 RESTRICTED_VARIABLES = 2000
@@ -172,30 +173,18 @@ class GurobiBackend(Backend):
         import gurobipy as gp
         from gurobipy import GRB
 
+        senses = {EQUAL: GRB.EQUAL, GREATER_EQUAL: GRB.GREATER_EQUAL, LESS_EQUAL: GRB.LESS_EQUAL}
         a = model.A.tocsr()
-        lower, upper, indicator, value = model.row_lower, model.row_upper, model.row_indicator, model.row_indicator_value
-        plain = indicator < 0
-        equal = plain & np.isfinite(lower) & (lower == upper)
-        for mask, sense, side in ((equal, GRB.EQUAL, lower), (plain & ~equal & np.isfinite(lower), GRB.GREATER_EQUAL, lower),
-                                  (plain & ~equal & np.isfinite(upper), GRB.LESS_EQUAL, upper)):
-            rows = np.flatnonzero(mask)
-            if rows.size:
-                grb.addMConstr(a[rows], x, sense, side[rows])
-        for r in np.flatnonzero(~plain):
-            begin, end = a.indptr[r], a.indptr[r + 1]
-            binary, active = x[int(indicator[r])].item(), bool(value[r] == 1)
-            if begin == end:  # a constant row: it always holds, or it forbids its binary's value
-                if lower[r] > 0 or upper[r] < 0:
-                    grb.addConstr(binary == (0.0 if active else 1.0))
+        for sense, rows, side in plain_rows_by_sense(model):
+            grb.addMConstr(a[rows], x, senses[sense], side)
+        for row in indicator_rows(model):
+            binary = x[row.binary].item()
+            if row.forbids:
+                grb.addConstr(binary == (0.0 if row.active else 1.0))
                 continue
-            expr = gp.LinExpr(a.data[begin:end].tolist(), [x[int(j)].item() for j in a.indices[begin:end]])
-            if math.isfinite(lower[r]) and lower[r] == upper[r]:
-                grb.addGenConstrIndicator(binary, active, expr, GRB.EQUAL, float(lower[r]))
-                continue
-            if math.isfinite(lower[r]):
-                grb.addGenConstrIndicator(binary, active, expr, GRB.GREATER_EQUAL, float(lower[r]))
-            if math.isfinite(upper[r]):
-                grb.addGenConstrIndicator(binary, active, expr, GRB.LESS_EQUAL, float(upper[r]))
+            expr = gp.LinExpr(row.coefficients.tolist(), [x[int(j)].item() for j in row.columns])
+            for sense, side in row.sides:
+                grb.addGenConstrIndicator(binary, row.active, expr, senses[sense], side)
 
     @staticmethod
     def _add_objective(grb: Any, model: MIQPModel, x: Any) -> None:
