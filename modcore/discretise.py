@@ -71,6 +71,7 @@ model satisfies it.  If it has no integer solution, the model has none.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -454,8 +455,18 @@ def _offsets(model: MIQPModel, a: sp.csr_matrix, grids: np.ndarray, continuous: 
     rank = (rows_per_var * 3 + cost_rank) * n + np.arange(n)
     rank = np.where(continuous, rank, np.iinfo(np.int64).max)
     pattern = abs(a_eq).tocsr()
+    pattern.sum_duplicates()
     pattern.data[:] = 1.0
     queue = [i for i in range(len(equal)) if undetermined[i] == 1]
+    # The frontier (rows touching a determined variable, >= 2 undetermined) kept up to date by settle, with
+    # how many frontier rows each variable is in, and heaps by rank of the candidates (lazily cleaned): the
+    # picks of a full recount of the frontier, without one per pick (7,400 picks on ROBOT-74).
+    in_frontier = ((pattern @ determined.astype(float)) > 0) & (undetermined >= 2)
+    frontier_count = pattern.T.tocsr() @ in_frontier.astype(float)
+    candidates = [(int(rank[j]), int(j)) for j in np.flatnonzero(continuous & ~determined & (frontier_count > 0))]
+    everyone = [(int(rank[j]), int(j)) for j in np.flatnonzero(continuous & ~determined)]
+    heapq.heapify(candidates)
+    heapq.heapify(everyone)
 
     def settle(j: int, value: float) -> None:
         determined[j] = True
@@ -465,16 +476,23 @@ def _offsets(model: MIQPModel, a: sp.csr_matrix, grids: np.ndarray, continuous: 
             undetermined[i] -= 1
             if undetermined[i] == 1:
                 queue.append(int(i))
+            now = undetermined[i] >= 2  # row i touches j, determined now
+            if now != in_frontier[i]:
+                in_frontier[i] = now
+                cols = pattern.indices[pattern.indptr[i]:pattern.indptr[i + 1]]
+                frontier_count[cols] += 1.0 if now else -1.0
+                if now:
+                    for k in cols[(frontier_count[cols] == 1.0) & continuous[cols] & ~determined[cols]]:
+                        heapq.heappush(candidates, (int(rank[k]), int(k)))
 
     def next_pick() -> int | None:
-        open_vars = continuous & ~determined
-        if not open_vars.any():
-            return None
-        touching = (pattern @ determined.astype(float)) > 0
-        frontier_rows = touching & (undetermined >= 2)
-        candidates = open_vars & ((pattern.T @ frontier_rows.astype(float)) > 0)
-        pool = candidates if candidates.any() else open_vars
-        return int(np.argmin(np.where(pool, rank, np.iinfo(np.int64).max)))
+        while candidates and (determined[candidates[0][1]] or frontier_count[candidates[0][1]] <= 0):
+            heapq.heappop(candidates)
+        if candidates:
+            return candidates[0][1]
+        while everyone and determined[everyone[0][1]]:
+            heapq.heappop(everyone)
+        return everyone[0][1] if everyone else None
 
     while True:
         while queue:
