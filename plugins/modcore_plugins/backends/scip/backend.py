@@ -29,6 +29,7 @@ from modcore.options import COMMON_SOLVE_OPTIONS, Option
 from modcore.plugin import hookimpl
 from modcore.progress import ProgressReporter
 from modcore.solver_support import ipopt_option_file, scip_verdict
+from .build_clock import UNLIMITED, BuildClock, BuildStopped
 from .events import BoundProgress, IncumbentTrace, InterruptCheck, RootBound
 
 
@@ -81,10 +82,19 @@ class ScipBackend(Backend):
         trace = IncumbentTrace.install(scip, start, progress if progress.active else None)
         if progress.active:
             BoundProgress.install(scip, progress)
-        variables = self._add_variables(scip, model)
-        self._add_rows(scip, model, variables)
-        epigraphs = self._add_objective(scip, model, variables)
-        self._add_cuts(scip, model, variables, epigraphs)
+        # the build checks the deadline and SIGINT/SIGTERM every few hundred items (GRID-25 at T = 1000 took
+        # 15 s to write, for a 2 s limit): a stopped build returns no_solution without starting SCIP
+        self._build_clock = BuildClock(None if options.time_limit is None else start + options.time_limit, start)
+        try:
+            variables = self._add_variables(scip, model)
+            self._add_rows(scip, model, variables)
+            epigraphs = self._add_objective(scip, model, variables)
+            self._add_cuts(scip, model, variables, epigraphs)
+            self._build_clock.check("the build")
+        except BuildStopped as stop:
+            return progress.end(self._build_stopped(stop, model, start, completion))
+        finally:
+            self._build_clock = UNLIMITED
         lazy = self._install_lazy_rows(scip, model, variables)
         if warm_start is not None:
             if self._add_warm_start(scip, model, variables, warm_start, epigraphs):
@@ -135,7 +145,27 @@ class ScipBackend(Backend):
 
         return complete_warm_start(model, x0, self, options)
 
+    @staticmethod
+    def _build_stopped(stop: BuildStopped, model: MIQPModel, start: float, completion: str | None) -> BackendResult:
+        """``no_solution`` for a build stopped by the time limit or a signal: SCIP was not started."""
+        size = f"{model.n_variables:,} variables, {model.n_rows:,} rows"
+        if stop.reason == "time_limit":
+            message = f"time limit reached while writing SCIP's model ({size}; stopped in {stop.where} " \
+                      f"after {stop.seconds:.2f} s): SCIP not started"
+        else:
+            message = f"SCIP's model build stopped by {interrupt.signal_name() or 'a stop request'} " \
+                      f"(in {stop.where} after {stop.seconds:.2f} s): SCIP not started"
+        details: dict[str, Any] = {"build_stopped": stop.reason, "build_stopped_in": stop.where,
+                                   "build_seconds": round(stop.seconds, 6)}
+        if completion is not None:
+            details["warm_start_completion"] = completion
+        return BackendResult(Status.NO_SOLUTION, wall_seconds=time.perf_counter() - start, message=message,
+                             details=details)
+
     # ---- building ------------------------------------------------------------------
+    _build_clock: BuildClock = UNLIMITED
+    """Checked by the build loops: the running solve's deadline and stop flag (:mod:`.build_clock`)."""
+
     def _set_parameters(self, scip: Any, options: SolveOptions, start: float, optfile: str | None = None) -> None:
         if optfile is not None:
             scip.setParam("nlpi/ipopt/optfile", optfile)
@@ -157,7 +187,7 @@ class ScipBackend(Backend):
         lb, ub, binary, q = model.lb, model.ub, model.binary, model.q
         return [
             scip.addVar(name=f"x{j}", vtype="B" if binary[j] else "C", lb=_bound(lb[j]), ub=_bound(ub[j]), obj=float(q[j]))
-            for j in range(model.n_variables)
+            for j in self._build_clock.counted(range(model.n_variables), "the variables")
         ]
 
     def _add_rows(self, scip: Any, model: MIQPModel, variables: list[Any]) -> None:
@@ -166,7 +196,7 @@ class ScipBackend(Backend):
         a = model.A.tocsr()
         lower, upper = model.row_lower, model.row_upper
         indicator, indicator_value = model.row_indicator, model.row_indicator_value
-        for r in np.flatnonzero(~self._lazy_row_mask(model)):
+        for r in self._build_clock.counted(np.flatnonzero(~self._lazy_row_mask(model)), "the rows"):
             begin, end = a.indptr[r], a.indptr[r + 1]
             terms = {Term(variables[c]): float(v) for c, v in zip(a.indices[begin:end], a.data[begin:end])}
             if indicator[r] >= 0:
@@ -206,7 +236,7 @@ class ScipBackend(Backend):
         for j, v in zip(p.row[diagonal], p.data[diagonal]):
             weights[int(j)] = weights.get(int(j), 0.0) + 0.5 * float(v)
         epigraphs: dict[int, Any] = {}
-        for j, w in weights.items():
+        for j, w in self._build_clock.counted(weights.items(), "the objective's squares"):
             if w > 0:
                 t = scip.addVar(name=f"sq{j}", lb=0.0, ub=None, obj=1.0)
                 scip.addCons(t >= w * variables[j] * variables[j], name=f"sq{j}")
@@ -215,7 +245,8 @@ class ScipBackend(Backend):
             z = scip.addVar(name="quad", lb=0.0, ub=None, obj=1.0)
             expr = pyscipopt_quicksum(
                 0.5 * float(v) * variables[int(i)] * variables[int(j)]
-                for i, j, v in zip(p.row[off_diagonal], p.col[off_diagonal], p.data[off_diagonal])
+                for i, j, v in self._build_clock.counted(
+                    zip(p.row[off_diagonal], p.col[off_diagonal], p.data[off_diagonal]), "the objective's products")
             )
             scip.addCons(z >= expr, name="quad")
         if model.constant:
@@ -227,7 +258,7 @@ class ScipBackend(Backend):
         from pyscipopt import quicksum
 
         for rows in model.cone_rows:
-            for r in range(len(rows.epigraph)):
+            for r in self._build_clock.counted(range(len(rows.epigraph)), f"the cone rows {rows.name!r}"):
                 lhs = quicksum(float(w) * variables[int(j)] * variables[int(j)]
                                for w, j in zip(rows.weight[r], rows.square[r]) if w > 0)
                 rhs = variables[int(rows.epigraph[r])]
@@ -237,7 +268,7 @@ class ScipBackend(Backend):
         q = model.q
         for rows in model.objective_rows:
             linear = rows.linear.tocsr()
-            for r in range(len(rows.lower)):
+            for r in self._build_clock.counted(range(len(rows.lower)), f"the objective rows {rows.name!r}"):
                 expr = quicksum(float(v) * variables[int(c)]
                                 for c, v in zip(linear.indices[linear.indptr[r]:linear.indptr[r + 1]],
                                                 linear.data[linear.indptr[r]:linear.indptr[r + 1]]))
