@@ -362,3 +362,32 @@ def test_bench_cli_refuses_bad_input_in_one_line(tmp_path: Path, monkeypatch: py
     assert code == 2 and "give a matrix TOML file" in err
     code, out, err = run_cli(["bench", "--scene", str(tmp_path / "x.toml"), "--slices", "a,b"])
     assert code == 2 and "--slices" in err
+
+
+@pytest.mark.parametrize("flag, value, domain", [
+    ("--time-limit", "1e300", "> 0 and <= 1e+09"),
+    ("--time-limit", "0", "> 0 and <= 1e+09"),
+    ("--time-limit", "nan", "> 0 and <= 1e+09"),
+    ("--seed", "99999999999", ">= 0 and <= 2147483647"),
+    ("--seed", "-1", ">= 0 and <= 2147483647"),
+    ("--mip-gap", "-0.5", ">= 0 and <= 1e+20"),
+])
+def test_bench_flags_take_the_domains_of_modcore_solve(tmp_path: Path, tiny_file: Path, flag: str, value: str,
+                                                       domain: str) -> None:
+    """``modcore bench`` and ``modcore solve`` refuse a value outside COMMON_SOLVE_OPTIONS with the same line."""
+    store = tmp_path / "b.sqlite"
+    lines = {}
+    for command in (["bench", "--scene", str(tiny_file), "--store", str(store)], ["solve", str(tiny_file)]):
+        code, out, err = run_cli([*command, f"{flag}={value}"])
+        assert code == 2 and err.count("\n") == 1, err
+        lines[command[0]] = err.replace("'modcore bench --help'", "'modcore solve --help'")
+    assert f"argument {flag}: must be " in lines["bench"] and domain in lines["bench"]
+    assert lines["bench"] == lines["solve"]
+    assert not store.exists()  # refused before anything ran
+
+
+@pytest.mark.parametrize("key, value", [("time_limit", 1e300), ("seed", -3), ("threads", 5000), ("mip_gap", -1.0),
+                                        ("time_limit", True)])
+def test_a_matrix_file_is_held_to_the_same_domains(tiny_file: Path, key: str, value: object) -> None:
+    with pytest.raises(ConfigError, match=f"^bench: {key}: must be an? .*, got "):
+        Matrix(scenes=(str(tiny_file),), **{key: value})  # type: ignore[arg-type]

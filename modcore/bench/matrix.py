@@ -60,6 +60,7 @@ from typing import Any, Mapping, Sequence
 
 from modcore.config import SolveConfig, config_from_dict
 from modcore.errors import ConfigError
+from modcore.options import COMMON_SOLVE_OPTIONS
 from modcore.scene import Scene
 
 ROBOT_OVERRIDE_KEYS = ("u_max", "v_max", "radius")
@@ -187,8 +188,13 @@ class Matrix:
         for a in self.alpha_o:
             if a is not None and (isinstance(a, bool) or not isinstance(a, (int, float)) or a < 0):
                 raise ConfigError(f"bench: alpha_o: each value must be a number >= 0, got {a!r}")
-        if self.time_limit is not None and (isinstance(self.time_limit, bool) or not self.time_limit > 0):
-            raise ConfigError(f"bench: time_limit: must be > 0 seconds, got {self.time_limit!r}")
+        for key in ("time_limit", "mip_gap", "seed", "threads"):  # the domains of modcore solve's (one source)
+            value = getattr(self, key)
+            try:
+                COMMON_SOLVE_OPTIONS[key].check(value)
+            except ValueError as exc:
+                shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:30] + "..."
+                raise ConfigError(f"bench: {key}: must be {exc}, got {shown}") from None
         if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or self.repeats < 1:
             raise ConfigError(f"bench: repeats: must be an integer >= 1, got {self.repeats!r}")
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:

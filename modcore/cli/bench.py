@@ -6,9 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, nonnegative_float, output_path, positive_float,
+from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, option_flag, output_path, positive_float,
                                 save_output)
 from modcore.errors import ModcoreError
+from modcore.options import COMMON_SOLVE_OPTIONS
 
 __all__ = ["add_parser", "run"]
 
@@ -26,10 +27,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     bench.add_argument("--robot-models", help="comma-separated robot models replacing each scene's, "
                        "e.g. single_integrator,double_integrator (default: the scene's)")
     bench.add_argument("--alpha-o", help="comma-separated alpha_o values replacing each scene's")
-    bench.add_argument("--time-limit", type=positive_float, help="time limit per run, seconds (default 60)")
+    # the domains of modcore solve's flags (modcore.options.COMMON_SOLVE_OPTIONS): one source
+    bench.add_argument("--time-limit", type=option_flag(COMMON_SOLVE_OPTIONS["time_limit"]),
+                       help="time limit per run, seconds, <= 1e9 (default 60)")
     bench.add_argument("--repeats", type=integer(1), help="runs of each cell (default 1)")
-    bench.add_argument("--mip-gap", type=nonnegative_float, help="relative gap at which to stop")
-    bench.add_argument("--seed", type=integer(0), help="solver random seed")
+    bench.add_argument("--mip-gap", type=option_flag(COMMON_SOLVE_OPTIONS["mip_gap"]),
+                       help="relative gap at which to stop")
+    bench.add_argument("--seed", type=option_flag(COMMON_SOLVE_OPTIONS["seed"], int),
+                       help="solver random seed (0-2147483647)")
     bench.add_argument("--workers", type=integer(1), help="local child processes at once (default 1)")
     bench.add_argument("--kill-after", type=positive_float,
                        help="kill a run's process after this many seconds (default time limit x 1.5 + 30)")
