@@ -314,8 +314,8 @@ class Planner:
             reason = details.get("bound_reason") or f"backend {result.backend!r} reported no bound"
         entry = self.registry.entries["backend"].get(result.backend)
         exact = entry is None or getattr(getattr(entry.cls, "capabilities", None), "exact", True)
-        result.bound_source, result.gap_meaning = gap_statement(result.mip_gap, details.get("bound_source"), reason,
-                                                                bool(exact))
+        stated = result.bound_source or details.get("bound_source")  # a strategy's own bound (capped's free_path)
+        result.bound_source, result.gap_meaning = gap_statement(result.mip_gap, stated, reason, bool(exact))
 
     def _attach_epsilon(self, scene: Scene, result: Result, dynamics: RobotDynamics) -> None:
         """Add ``epsilon`` (and with ``compare_exact`` the deltas and the bound) to ``result.extra``."""

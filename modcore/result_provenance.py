@@ -40,6 +40,11 @@ BOUND_SOURCES = {
                              "is that far from the optimum",
     "backend": "(objective - best_bound) / |objective|, best_bound as an approximate backend (capabilities.exact "
                "false) reported it without saying where it comes from: not proven by modcore",
+    "free_path": "(objective - best_bound) / |objective|, best_bound being the robot's cost alone: its cheapest "
+                 "path with no obstacle in the way (alpha_r alpha_re D^2 / (1 + alpha_re (T - 1)), D the start-goal "
+                 "distance; J_o >= 0), a proven lower bound on the optimum but a weak one, stated when no solver "
+                 "bound is known (the fast first plan whose exact solve was skipped): a large gap here means "
+                 "optimality is not proven, not that the plan is that far from the optimum",
     "none": "no bound of the whole problem, so no gap",
 }
 """Each ``bound_source`` value and what the file's ``mip_gap`` then means (its ``gap_meaning``)."""

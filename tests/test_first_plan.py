@@ -137,3 +137,34 @@ def test_a_long_horizon_past_the_window_share_is_held_still_in_one_piece() -> No
     record = result.slicing["warm_start"]
     assert record["still"] >= 1 and sum(record["windows"]) == scene.horizon - 1
     assert seconds <= 1.1 * 1.0 + 2.0 + 1.0  # + 1 s: verifying and checking 400 steps of 24 obstacles
+
+
+@pytest.mark.solver
+def test_a_skipped_exact_solve_reports_the_robot_cost_alone_as_a_proven_bound(
+        tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from modcore.backend import relative_gap
+    from modcore.result_provenance import BOUND_SOURCES
+    from modcore.verify_file import verify_file
+
+    obstacle = ObstacleSpec(name="A", position=(1.0, 0.0), radius=0.3, s_max=1.0)
+    scene = random_scene(0, seed=0, width=3.0, height=2.0, horizon=7, tau=0.5, name="skipped")
+    scene = dataclasses.replace(scene, obstacles=(obstacle,), robot=dataclasses.replace(
+        scene.robot, start=(0.0, 0.0), goal=(2.0, 0.0), bounds={"x": (-0.5, 2.5), "y": (-0.1, 0.1)}, u_max=1.0))
+    monkeypatch.setattr(capped, "exact_phase_seconds", lambda scene: 1e9)  # never time for the exact solve
+    result = modcore.solve(scene, time_limit=SOLVER_TIME_LIMIT, slicing_options={"first_plan": "always"})
+    assert result.status is Status.FEASIBLE and result.verification["ok"], result.message
+    assert result.slicing["warm_start"]["exact"] == "skipped: not enough time left"
+    free = capped.free_path_cost(scene)  # 0.5 * 10 * 4 / (1 + 10 * 6) = 0.3279
+    assert free == pytest.approx(0.5 * 10.0 * 4.0 / (1.0 + 10.0 * 6))
+    assert result.best_bound == pytest.approx(free) and result.best_bound <= result.objective
+    assert result.mip_gap == pytest.approx(relative_gap(result.objective, free)) and result.mip_gap > 0
+    assert (result.bound_source, result.gap_meaning) == ("free_path", BOUND_SOURCES["free_path"])
+    path = tmp_path / "result.json"
+    result.write_json(path)
+    assert verify_file(scene, path).ok  # a bound <= the objective, with its gap, passes the file check
+    data = json.loads(path.read_text())
+    data["best_bound"] = data["objective"] * 1.01  # a bound above the objective is not one
+    path.write_text(json.dumps(data))
+    assert not verify_file(scene, path).ok

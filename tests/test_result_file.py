@@ -205,7 +205,7 @@ def _set(data: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
                  id="plugin-version"),
     pytest.param("versions", "0.1.0", "versions: must be an object, got a string", id="versions-string"),
     pytest.param("columns.robot", ["x", 2], "columns.robot[1]: must be a string", id="column-number"),
-    pytest.param("bound_source", "grid", "bound_source: must be one of solver, continuous_relaxation, backend, none",
+    pytest.param("bound_source", "grid", "bound_source: must be one of solver, continuous_relaxation, backend, free_path, none",
                  id="source"),
     pytest.param("seed", "7", "seed: must be an integer or null, got a string", id="seed-string"),
 ])

@@ -158,6 +158,7 @@ class CappedExact(SlicingStrategy):
                                  f"{exact_phase_seconds(scene):.1f} s to start (its model read twice, the start "
                                  f"completed); J >= {free_path_cost(scene):.6g}, the robot's cost alone")
             record["exact"] = "skipped: " + ("stopped by a signal" if interrupt.requested() else "not enough time left")
+            exact = with_path_bound(exact, scene, solver.robot_dynamics(scene))
         elif self.options["incumbent_encoding"]:
             exact, rounds = self._two_phase_rounds(scene, solver, warm, start)
         else:
@@ -329,6 +330,28 @@ def _exact_phase_fits(scene: Scene, limit: float | None, start: float) -> bool:
     """Whether the time left after the first plan lets the exact solve start (always without a limit)."""
     left = _remaining(limit, start)
     return not interrupt.requested() and (left is None or left >= exact_phase_seconds(scene))
+
+
+def with_path_bound(result: Result, scene: Scene, dynamics: Any) -> Result:
+    """``result`` with the robot's cost alone as its ``best_bound`` (and the gap) when no better bound is known.
+
+    ``J = alpha_r J_r + alpha_o J_o >= alpha_r J_r`` (``J_o >= 0``), and
+    ``J_r`` is at least the cost of the straight path with no obstacle in the
+    way, ``alpha_re D^2 / (1 + alpha_re (T - 1))`` (:func:`modcore.cost_bounds.free_path_cost`):
+    a proven lower bound on the optimum when the path term holds the position
+    (the spec's models), stated as ``bound_source = "free_path"``.  A solver's
+    bound at least as high is kept.
+    """
+    if not result.has_solution or result.objective is None:
+        return result
+    if not set(dynamics.position_indices) <= set(dynamics.pose_indices):  # J_r would not see the position
+        return result
+    bound = free_path_cost(scene)
+    if not math.isfinite(bound) or (result.best_bound is not None and result.best_bound >= bound):
+        return result
+    bound = min(bound, result.objective)  # a plan's recomputed cost may sit a rounding error under the bound
+    return dataclasses.replace(result, best_bound=bound, mip_gap=relative_gap(result.objective, bound),
+                               bound_source="free_path")
 
 
 MAX_WIDENINGS = 8
