@@ -67,7 +67,8 @@ def test_cvxpy_scip_matches_the_scip_backend(objective: str) -> None:
     tolerance = 1e-4 if objective == "blocks" else 1e-3  # one cone per term adds up SCIP's cone tolerances
     assert abs(result.objective - exact.objective) / exact.objective <= tolerance
     assert result.best_bound is not None and result.best_bound <= result.objective * (1 + 1e-6)
-    assert result.extra["backend"]["solver_status"] == "optimal"
+    # SCIP proves it, or stops at the cone form's proof gap (SCIP_CONIC_PROOF_GAP), reported optimal with that gap
+    assert result.extra["backend"]["solver_status"] in ("optimal", "gaplimit") and result.mip_gap <= 1e-6
 
 
 @pytest.mark.solver
@@ -100,3 +101,73 @@ def test_binaries_come_back_integral() -> None:
     result = backend().solve(model, SolveOptions(time_limit=LIMIT))
     assert result.status is Status.OPTIMAL
     assert np.array_equal(result.x[model.binary], np.round(result.x[model.binary]))
+
+
+def test_the_static_miqp_list_is_cvxpys_own() -> None:
+    """The backend accepts these names without importing cvxpy (its import is timed inside solve)."""
+    from modcore_plugins.backends.cvxpy import MIQP_SOLVERS, miqp_capable_solvers
+
+    assert sorted(MIQP_SOLVERS) == miqp_capable_solvers()
+
+
+class _CplexAnswer:
+    """What cvxpy's CPLEX route keeps as extra statistics (CPLEX's own model), stubbed to a status and bounds."""
+
+    def __init__(self, code: int, text: str, primal: float, bound: float) -> None:
+        from types import SimpleNamespace
+
+        self.solution = SimpleNamespace(get_status=lambda: code, get_status_string=lambda: text,
+                                        get_objective_value=lambda: primal,
+                                        MIP=SimpleNamespace(get_best_objective=lambda: bound))
+
+
+class _CvxpyAnswer:
+    """A solved cvxpy problem as ``_outcome`` reads it: cvxpy's label, its statistics, the point."""
+
+    def __init__(self, label: str, extra: object) -> None:
+        from types import SimpleNamespace
+
+        self.status, self.solver_stats = label, SimpleNamespace(extra_stats=extra, solve_time=0.1)
+
+
+@pytest.mark.parametrize("bound_share, asked_gap, status", [
+    (0.77, None, Status.FEASIBLE),  # stopped within a gap of 0.23: cvxpy says optimal, it is not proven
+    (1 - 5e-5, None, Status.OPTIMAL),  # within CPLEX's own proof tolerance 1e-4
+    (1 - 5e-5, 1e-6, Status.FEASIBLE),  # but not within the gap the user asked
+])
+def test_cplex_optimal_within_the_gap_is_optimal_only_within_the_proof_gap(bound_share, asked_gap, status) -> None:
+    from types import SimpleNamespace
+
+    model = Planner(SolveConfig()).build(scene()).model
+    point = np.zeros(model.n_variables)
+    objective = model.objective_value(point)
+    solver = backend(solver="CPLEX")
+    solver._asked_gap = asked_gap
+    answer = _CplexAnswer(102, "integer optimal, tolerance", objective, bound_share * objective)
+    outcome = solver._outcome(model, _CvxpyAnswer("optimal", answer), SimpleNamespace(value=point), 0.0)
+    assert outcome.status is status, outcome.message
+    assert outcome.best_bound == pytest.approx(bound_share * objective)
+    assert outcome.gap == pytest.approx(1 - bound_share, rel=1e-6) and "(102)" in outcome.details["solver_status"]
+
+
+def test_cplex_size_refusal_names_the_limit_and_the_size_cvxpy_writes() -> None:
+    from modcore.errors import PluginError
+    from modcore.testing.references import reference_problem
+
+    model = Planner(SolveConfig()).build(reference_problem("one_obstacle").scene).model  # 200 variables, 145 rows
+    assert backend().size_refusal(model) is None  # SCIP: no licence limit
+    assert backend(solver="CPLEX", size_limit=300).size_refusal(model) is None
+    # cvxpy writes 263 variables (the squares' own), the bounds as CPLEX's bounds, not rows
+    reason = backend(solver="CPLEX", size_limit=250).size_refusal(model)
+    assert reason is not None and "at most 250 variables and 250 rows" in reason and "263 variables" in reason
+    reason = backend(solver="CPLEX", size_limit=150).size_refusal(model)
+    assert reason is not None and "at least 200 variables" in reason  # refused before any compile
+    with pytest.raises(PluginError, match="at most 250 variables"):
+        backend(solver="CPLEX", size_limit=250).solve(model, SolveOptions(time_limit=5.0))
+
+
+def test_a_limit_spent_before_scip_starts_is_no_solution_saying_so() -> None:
+    model = Planner(SolveConfig()).build(scene()).model
+    result = backend().solve(model, SolveOptions(time_limit=1e-4))
+    assert result.status is Status.NO_SOLUTION and result.x is None
+    assert "did not start" in result.message and "time limit" in result.message, result.message
