@@ -156,10 +156,10 @@ class Planner:
 
     def _obstacle_model(self, name: str) -> ObstacleDynamics:
         """The obstacle model the config names (``obstacle_model``, default ``obstacle``)."""
-        installed = self.registry.entries["dynamics"]
-        models = sorted(n for n, e in installed.items() if issubclass(e.cls, ObstacleDynamics))
-        entry = installed.get(name)
+        entry = self.registry.registered("dynamics", name)  # a lazy registry loads that plugin only
         if entry is None or not issubclass(entry.cls, ObstacleDynamics):
+            installed = self.registry.entries["dynamics"]
+            models = sorted(n for n, e in installed.items() if issubclass(e.cls, ObstacleDynamics))
             what = "not installed" if entry is None else "a robot model, not an ObstacleDynamics"
             default = "" if name == OBSTACLE_MODEL else f" (the built-in is {OBSTACLE_MODEL!r})"
             raise PluginError(f"obstacle_model {name!r} is {what}; installed obstacle models: "
@@ -168,7 +168,7 @@ class Planner:
 
     def robot_dynamics(self, scene: Scene) -> RobotDynamics:
         """The robot dynamics plugin the scene names (SceneError if unknown)."""
-        entry = self.registry.entries["dynamics"].get(scene.robot.model)
+        entry = self.registry.registered("dynamics", scene.robot.model)
         if entry is None or not issubclass(entry.cls, RobotDynamics):
             models = [n for n, e in self.registry.entries["dynamics"].items() if issubclass(e.cls, RobotDynamics)]
             raise SceneError(
@@ -312,7 +312,7 @@ class Planner:
             reason = "a sliced solve bounds each window, not the whole problem"
         elif result.mip_gap is None:
             reason = details.get("bound_reason") or f"backend {result.backend!r} reported no bound"
-        entry = self.registry.entries["backend"].get(result.backend)
+        entry = self.registry.registered("backend", result.backend) if result.backend else None
         exact = entry is None or getattr(getattr(entry.cls, "capabilities", None), "exact", True)
         stated = result.bound_source or details.get("bound_source")  # a strategy's own bound (capped's free_path)
         result.bound_source, result.gap_meaning = gap_statement(result.mip_gap, stated, reason, bool(exact))

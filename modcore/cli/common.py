@@ -147,10 +147,13 @@ def load_scene(path: str):  # type: ignore[no-untyped-def]
     modcore.scene.Scene
         The scene.
     """
+    from modcore.dynamics import RobotDynamics
     from modcore.plugin import default_registry
+    from modcore.plugin.registry import RegisteredNames
     from modcore.scene_io import load_scene as read
 
-    return read(path, known_models=robot_models(default_registry()))
+    # the scene's own model is looked up alone (a lazy registry loads that plugin only); a refusal lists them all
+    return read(path, known_models=RegisteredNames(default_registry(), "dynamics", RobotDynamics))
 
 
 def robot_models(registry) -> list[str]:  # type: ignore[no-untyped-def]
