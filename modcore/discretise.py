@@ -12,7 +12,7 @@ The way to use it::
     x = gmap.to_x(z)                                  # a solution of the model
 
 Public API: :class:`GridMap`, :class:`IntegerRow`, :class:`IntegerObjective`,
-:class:`GridError`, :func:`build_grid_map`, :func:`integer_rows`,
+:class:`GridError`, :class:`GridDeadline`, :func:`build_grid_map`, :func:`integer_rows`,
 :func:`integer_row`, :func:`integer_objective`, :func:`implied_bounds`,
 :func:`pair_bounds`, :func:`rational_unit`, :func:`variable_classes`,
 :func:`row_indicator` and the constants below.
@@ -73,6 +73,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import time
 from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import lru_cache
@@ -101,7 +102,7 @@ VELOCITY_BLOCKS = ("robot_control", "obstacle_velocity")
 
 __all__ = [
     "MAX_COEFFICIENT", "MAX_DENOMINATOR", "RATIO_TOLERANCE", "ROUNDING_SLACK", "VELOCITY_BLOCKS",
-    "GridError", "GridMap", "IntegerObjective", "IntegerRow", "build_grid_map", "implied_bounds",
+    "GridDeadline", "GridError", "GridMap", "IntegerObjective", "IntegerRow", "build_grid_map", "implied_bounds",
     "integer_objective", "integer_row", "integer_rows", "pair_bounds", "rational_unit", "row_indicator",
     "variable_classes",
 ]
@@ -115,6 +116,14 @@ def row_indicator(model: MIQPModel) -> np.ndarray:
 
 class GridError(ModcoreError):
     """The model cannot be put on the requested grid (an equality row has no integer form, a box is unbounded)."""
+
+
+class GridDeadline(Exception):
+    """:func:`integer_rows` passed its ``deadline``; ``done`` rows of ``total`` were rewritten (not an input error)."""
+
+    def __init__(self, done: int, total: int) -> None:
+        super().__init__(f"{done} of {total} rows put on the grid")
+        self.done, self.total = done, total
 
 
 @dataclass
@@ -631,8 +640,12 @@ def _grids_text(gmap: GridMap, cols: np.ndarray) -> str:
     return ", ".join(f"{name} {g:g}" for name, g in seen.items())
 
 
-def integer_rows(model: MIQPModel, gmap: GridMap, outer: bool = False) -> list[IntegerRow]:
-    """Every row of ``model`` in inner (or, with ``outer``, outer) integer form."""
+def integer_rows(model: MIQPModel, gmap: GridMap, outer: bool = False, deadline: float | None = None) -> list[IntegerRow]:
+    """Every row of ``model`` in inner (or, with ``outer``, outer) integer form.
+
+    ``deadline`` (a ``time.perf_counter()`` value): raise :class:`GridDeadline` once it has passed, looked
+    at every 256 rows (a solver's time limit; ROBOT-74's 29,672 rows take 1-3 s in Python).
+    """
     a = model.A.tocsr()
     groups = sorted(model.row_groups.values(), key=lambda g: g.start)
     names = np.empty(model.n_rows, dtype=object)
@@ -641,6 +654,8 @@ def integer_rows(model: MIQPModel, gmap: GridMap, outer: bool = False) -> list[I
     indicator = row_indicator(model)
     rows = []
     for r in range(model.n_rows):
+        if deadline is not None and r % 256 == 0 and time.perf_counter() > deadline:
+            raise GridDeadline(r, model.n_rows)
         cols, coefs = _row_terms(a, r)
         try:
             rows.append(integer_row(gmap, r, cols, coefs, model.row_lower[r], model.row_upper[r], names[r] or "", outer))

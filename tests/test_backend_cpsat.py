@@ -203,3 +203,83 @@ def test_cpsat_options_are_checked() -> None:
 def test_cpsat_refuses_a_raw_parameter_cp_sat_does_not_know() -> None:
     with pytest.raises(ConfigError, match="no_such_parameter"):
         cpsat(parameters={"no_such_parameter": 1}).solve(built(single()).model, SolveOptions(time_limit=5))
+
+
+# ---- time limits (issue 16.2): every phase counts, CP-SAT gets what is left -------------------------------
+def test_cpsat_budget_is_what_is_left_less_the_polish_reserve() -> None:
+    import time
+
+    from modcore_plugins.backends.cpsat.backend import _budget
+
+    now = time.perf_counter()
+    assert _budget(None, 1.0) is None
+    assert _budget(now + 10.0, 1.0) == pytest.approx(9.0, abs=0.05)  # 10 % kept for the polish
+    assert _budget(now + 10.0, 1.0, polish_seconds=3.0) == pytest.approx(7.0, abs=0.05)  # a QP that took 3 s
+    assert _budget(now + 10.0, 0.5, polish_seconds=8.0) == pytest.approx(2.5, abs=0.05)  # at most half kept
+    assert _budget(now - 1.0, 1.0) == 0.0  # past the deadline: nothing, never a negative or minimum limit
+
+
+def test_writing_the_grid_model_stops_at_the_deadline() -> None:
+    import time
+
+    from ortools.sat.python import cp_model
+
+    from modcore.discretise import GridDeadline, integer_objective
+    from modcore_plugins.backends.cpsat.writer import WriteStopped, add_objective, add_rows, add_variables
+
+    model = built(single()).model
+    gmap = build_grid_map(model, 0.05)
+    past = time.perf_counter() - 1.0
+    with pytest.raises(GridDeadline, match=f"0 of {model.n_rows} rows"):
+        integer_rows(model, gmap, deadline=past)
+    rows = integer_rows(model, gmap)
+    cp = cp_model.CpModel()
+    z = add_variables(cp, gmap, gmap.lo, gmap.hi)
+    with pytest.raises(WriteStopped, match="rows written"):
+        add_rows(cp, model, gmap, rows, z, False, deadline=past)
+    with pytest.raises(WriteStopped, match=r"squares written \(secants\)"):
+        add_objective(cp, gmap, integer_objective(model, gmap), z, "auto", deadline=past)
+
+
+def test_auto_squares_are_secants_unless_they_are_too_many(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from modcore.discretise import integer_objective
+    from modcore_plugins.backends.cpsat import writer
+
+    model = built(single()).model
+    gmap = build_grid_map(model, 0.05)
+    objective = integer_objective(model, gmap)
+    chords = int((gmap.hi - gmap.lo)[objective.square != 0].sum())
+    assert writer.squares_for(gmap, objective, "auto") == "secants"
+    assert writer.squares_for(gmap, objective, "table") == "table"
+    monkeypatch.setattr(writer, "SECANT_CHORD_LIMIT", chords - 1)
+    assert writer.squares_for(gmap, objective, "auto") == "multiplication"
+
+
+@pytest.mark.solver
+def test_cpsat_gets_only_the_time_left(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import time
+
+    from modcore_plugins.backends.cpsat.backend import CpsatBackend
+
+    limits: list[tuple[float, float]] = []
+    original = CpsatBackend._set_parameters
+
+    def spy(self, solver, options, seconds):  # type: ignore[no-untyped-def]
+        limits.append((time.perf_counter(), seconds))
+        original(self, solver, options, seconds)
+
+    monkeypatch.setattr(CpsatBackend, "_set_parameters", spy)
+    model = built(single()).model
+    begin = time.perf_counter()
+    result = cpsat(registry=default_registry()).solve(model, SolveOptions(time_limit=4.0))
+    assert result.status is Status.FEASIBLE and model.max_violation(result.x) <= 1e-6
+    assert limits and all(seconds is not None and at + seconds <= begin + 4.0 for at, seconds in limits)
+    assert limits[0][1] < 4.0 - (limits[0][0] - begin) - 0.05  # the polish's reserve is kept back
+
+
+@pytest.mark.solver
+def test_cpsat_stops_at_a_limit_shorter_than_writing_its_model() -> None:
+    result = Planner(SolveConfig(backend="cpsat")).solve_window(single(), time_limit=0.05)
+    assert result.status is Status.NO_SOLUTION and "time limit reached" in result.message, result.message
+    assert result.extra["backend"]["cpsat_status"] == "NOT_STARTED"
+    assert result.solve_seconds < 0.05 + 1.0  # the relaxation's 0.1 s floor and one clock step, loaded

@@ -28,13 +28,23 @@ separation rows) is kept as the same linear row in integers
 imply it); the model's own indicator rows always use ``only_enforce_if``, so
 the ``indicator`` encoding is taken too.  Each ``w x^2`` is
 ``w g^2 z^2 + (2 w offset g + q g) z + ...`` with ``z^2`` an epigraph over the
-chords between consecutive integers (``squares = "secants"``, default: exact
+chords between consecutive integers (``squares = "secants"``: exact
 at every integer), an ``AddElement`` table (``"table"``) or
 ``AddMultiplicationEquality`` (``"multiplication"``).  Measured on the
 conformance references (``benchmarks`` in the issue note): secants reached
 the grid optimum fastest, linear rows were as fast as or faster than
 ``only_enforce_if`` with CP-SAT's full LP relaxation (``linearization_level
-= 2``, set by default), and multiplication was slowest by far.
+= 2``, set by default), and multiplication was slowest by far.  The default
+``"auto"`` writes secants up to 100,000 chords in all and multiplication
+beyond: the paper domains have 100 cells per obstacle velocity, ROBOT-74
+738,880 chords (96 % of its CP-SAT model, seconds to write and to load).
+
+Time (issue 16.2).  Everything counts against the time limit: the
+relaxation gets at most a quarter of it, putting the rows on the grid and
+writing the ``CpModel`` stop at the deadline, CP-SAT gets what is left less
+the polish's reserve and an allowance for loading the model, and is not
+started with less than a quarter of a second; the refinement and the outer
+model start only with time for them (``no_solution`` says which phase ran out).
 
 The polish.  The best grid solutions CP-SAT found (``solution_pool``, one per
 side choice) are each polished by :func:`modcore.polish.polish` (binaries
@@ -88,7 +98,15 @@ import numpy as np
 
 from modcore import interrupt
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status, relative_gap
-from modcore.discretise import GridError, GridMap, build_grid_map, integer_objective, integer_rows, row_indicator
+from modcore.discretise import (
+    GridDeadline,
+    GridError,
+    GridMap,
+    build_grid_map,
+    integer_objective,
+    integer_rows,
+    row_indicator,
+)
 from modcore.errors import ConfigError, ModcoreError
 from modcore.model import MIQPModel
 from modcore.options import COMMON_SOLVE_OPTIONS, Option
@@ -98,7 +116,10 @@ from modcore.progress import ProgressReporter
 from .pool_polish import polish_pool, until
 from .writer import (
     BINARY_ROWS,
+    CHECK_EVERY,
+    HINT_COMPLETION_SECONDS,
     SQUARES,
+    WriteStopped,
     add_hints,
     add_objective,
     add_row,
@@ -106,6 +127,7 @@ from .writer import (
     add_variables,
     grid_point,
     indicator_values,
+    squares_for,
 )
 
 DEFAULT_GRID = 0.05
@@ -126,13 +148,24 @@ RELAXATION_SLACK = 1e-6
 """Relative amount taken off the relaxation's optimum (an interior-point value) before it is reported as a bound."""
 
 POLISH_RESERVE = 0.1
-"""Fraction of the time left kept back from CP-SAT for the polish ..."""
+"""Fraction of the time left kept back from CP-SAT for the polish (at least what the relaxation took, a QP
+of the same size, but at most half of what is left) ..."""
 POLISH_RESERVE_MAX = 5.0
 """... but never more than this many seconds."""
 MAIN_SHARE = 0.8
 """Share of the time limit the first grid search gets when refinement rounds follow."""
 MIN_REFINE_SECONDS = 0.5
-"""A refinement round starts only with this much time left."""
+"""A refinement round starts only with this much time left beyond what writing the first grid model took."""
+RELAXATION_SHARE = 0.25
+"""Most of the time limit the continuous relaxation (the bound) may take: the grid search comes first."""
+MIN_CPSAT_SECONDS = 0.25
+"""CP-SAT is started only with this much time left: it takes a while to load a model before its limit applies."""
+MIN_SUBSOLVE_SECONDS = 0.1
+"""Shortest time limit handed to a QP of the relaxation or the polish (it stops there with what it has)."""
+CPSAT_START_SHARE = 0.5
+"""CP-SAT loads and presolves a model before it looks at its time limit: that is allowed for, taken as this
+share of the time writing the ``CpModel`` took in Python (ROBOT-74, loaded machine: a 0.05 s limit ran 0.47 s
+after a 0.8 s write with one multiplication per square, 3.0 s after a 4.4 s write with secants)."""
 
 class CpsatBackend(Backend):
     """MIQP on an integer grid through OR-Tools CP-SAT, polished by qpsolvers (not exact: see ``tolerance``)."""
@@ -161,8 +194,9 @@ class CpsatBackend(Backend):
                                    "'robot_state[2]' = 0.1}"),
         "num_workers": Option(int | None, None, low=1, high=256,
                               help="CP-SAT search workers (default: the solve's threads, else 2)"),
-        "squares": Option(str, "secants", choices=SQUARES, help="how z^2 is written: multiplication, table or "
-                                                                 "secants"),
+        "squares": Option(str, "auto", choices=SQUARES, help="how z^2 is written: multiplication, table, "
+                                                              "secants, or auto (secants up to 100,000 chords, "
+                                                              "else multiplication)"),
         "binary_rows": Option(str, "linear", choices=BINARY_ROWS,
                               help="rows with one binary: 'linear' (big-M rows in integers) or 'enforce' "
                                    "(only_enforce_if)"),
@@ -219,7 +253,9 @@ class CpsatBackend(Backend):
                                                         if qp_backend is not None else
                                                         "; without the polish (polish = false) no relaxation is solved"))
         if qp_backend is not None:
-            relaxed = qp_backend.solve(model.relaxed(), until(options, deadline))
+            relax_deadline = None if deadline is None else start + RELAXATION_SHARE * float(options.time_limit)
+            relaxed = qp_backend.solve(model.relaxed(), until(options, relax_deadline, MIN_SUBSOLVE_SECONDS))
+            details["relaxation_seconds"] = round(time.perf_counter() - start, 3)
             details["relaxation_status"] = relaxed.status.value
             if relaxed.status is Status.INFEASIBLE:
                 return BackendResult(Status.INFEASIBLE, wall_seconds=time.perf_counter() - start, details=details,
@@ -237,9 +273,11 @@ class CpsatBackend(Backend):
                 model, gmap, options, deadline, start, details, f"the box of variable {j} ({gmap.class_of[j]}) holds no grid point"
             )
         share = MAIN_SHARE if self.options["refine_rounds"] and qp_backend is not None else 1.0
-        main = self._grid_solve(model, gmap, options, _budget(deadline, share), options.warm_start, complete_hint=True)
+        reserve = details.get("relaxation_seconds", 0.0) if qp_backend is not None else 0.0
+        main = self._grid_solve(model, gmap, options, deadline, share, reserve, options.warm_start, complete_hint=True)
         details.update(cpsat_status=main.status, cpsat_wall_seconds=main.seconds, pool_size=len(main.pool),
-                       inexact_rows=main.inexact_rows, enforced_rows=main.enforced_rows)
+                       inexact_rows=main.inexact_rows, enforced_rows=main.enforced_rows,
+                       write_seconds=round(main.write_seconds, 3), squares_written=main.squares)
         if main.objective is not None:
             details["cpsat_objective"], details["cpsat_bound"] = main.objective, main.bound
         if main.from_warm_start:
@@ -248,28 +286,31 @@ class CpsatBackend(Backend):
             if main.status == "INFEASIBLE":
                 return self._without_grid_solution(model, gmap, options, deadline, start, details,
                                                    "CP-SAT proved the grid problem infeasible")
-            stopped = main.status == "UNKNOWN"
+            stopped = main.status in ("UNKNOWN", NOT_STARTED)
             return BackendResult(
                 Status.NO_SOLUTION if stopped else Status.ERROR,
                 best_bound=bound,
                 root_bound=bound,
                 wall_seconds=time.perf_counter() - start,
-                message="CP-SAT stopped (time limit) without a grid solution" if stopped
-                else f"CP-SAT status {main.status}: {main.info}",
+                message="CP-SAT stopped (time limit) without a grid solution" if main.status == "UNKNOWN"
+                else main.info if stopped else f"CP-SAT status {main.status}: {main.info}",
                 details=details,
             )
         x = main.pool[0]
         objective = model.objective_value(x)
         details["discretised_objective"] = objective
         details["grid_violation"] = model.max_violation(x)
-        message = "CP-SAT " + ("optimal on the grid" if main.status == "OPTIMAL" else "feasible on the grid (stopped)")
+        message = "CP-SAT " + ("optimal on the grid" if main.status == "OPTIMAL" else "feasible on the grid (stopped)"
+                               if main.status != NOT_STARTED else f"not started ({main.info}); the warm start, "
+                               "completed on the grid, is the grid solution")
         if qp_backend is not None:
             best = polish_pool(model, main.pool, qp_backend, options, deadline, details)
             if best is not None and best.objective is not None and best.objective <= objective + 1e-9 * max(1.0, abs(objective)):
                 x, objective = best.x, best.objective
                 details["polished_objective"] = objective
                 message += f"; polished by {best.details.get('polish_backend')} ({best.message})"
-                x, objective, rounds = self._refine(model, x, objective, qp_backend, options, deadline, details)
+                x, objective, rounds = self._refine(model, x, objective, qp_backend, options, deadline, details,
+                                                    main.write_seconds, reserve)
                 if rounds:
                     message += f"; {rounds} grid search(es) around the polished solution improved it"
             else:
@@ -298,26 +339,52 @@ class CpsatBackend(Backend):
         model: MIQPModel,
         gmap: GridMap,
         options: SolveOptions,
-        seconds: float | None,
+        deadline: float | None,
+        share: float,
+        reserve: float,
         warm_start: np.ndarray | None,
         complete_hint: bool,
     ) -> GridSolve:
-        """One CP-SAT solve of the grid model; its solutions come back as model vectors, best first."""
+        """One CP-SAT solve of the grid model; its solutions come back as model vectors, best first.
+
+        Writing the model counts against the time (issue 16.2): it stops at the deadline, and CP-SAT gets
+        ``share`` of what is left after it, less the polish's reserve (:func:`_budget`), or does not start
+        with less than :data:`MIN_CPSAT_SECONDS` left (status :data:`NOT_STARTED`, the reason in ``info``).
+        """
         from ortools.sat.python import cp_model
 
         building = time.perf_counter()
-        rows = integer_rows(model, gmap)
         objective = integer_objective(model, gmap)
+        squares = squares_for(gmap, objective, self.options["squares"])
+        try:
+            rows = integer_rows(model, gmap, deadline=deadline)
+        except GridDeadline as stop:
+            written = time.perf_counter() - building
+            return _not_started([], squares, written, f"time limit reached while putting the rows on the grid "
+                                f"({stop} in {written:.2f} s): CP-SAT did not start")
+        writing = time.perf_counter()
         cp = cp_model.CpModel()
         z = add_variables(cp, gmap, gmap.lo, gmap.hi)
-        enforced = add_rows(cp, model, gmap, rows, z, self.options["binary_rows"] == "enforce")
-        add_objective(cp, gmap, objective, z, self.options["squares"])
         hinted = None
-        if warm_start is not None:
-            hinted = add_hints(cp, model, gmap, z, warm_start, complete_hint)
+        try:
+            enforced = add_rows(cp, model, gmap, rows, z, self.options["binary_rows"] == "enforce", deadline)
+            if warm_start is not None:  # before the objective: the start's completion is a feasibility solve
+                hinted = add_hints(cp, model, gmap, z, warm_start, complete_hint,
+                                   _completion_seconds(deadline, time.perf_counter() - writing))
+            add_objective(cp, gmap, objective, z, squares, deadline)
+        except WriteStopped as stop:
+            written = time.perf_counter() - building
+            return _not_started(rows, squares, written, f"time limit reached while writing the CP-SAT model "
+                                f"({stop.done} in {written:.2f} s): CP-SAT did not start", hinted)
+        cp_written = time.perf_counter() - writing  # what CP-SAT's own start scales with (CPSAT_START_SHARE)
+        written = time.perf_counter() - building
+        seconds = _budget(deadline, share, reserve)
+        if seconds is not None:
+            seconds -= CPSAT_START_SHARE * cp_written
+        if seconds is not None and seconds < MIN_CPSAT_SECONDS:
+            return _not_started(rows, squares, written, f"time limit reached: {seconds:.2f} s left after writing "
+                                f"the CP-SAT model in {written:.2f} s, too little to start CP-SAT", hinted)
         solver = cp_model.CpSolver()
-        if seconds is not None:  # building the grid model in Python counts against the budget (issue 16.2)
-            seconds = max(0.05, seconds - (time.perf_counter() - building))
         self._set_parameters(solver, options, seconds)
         with interrupt.stoppable(solver.stop_search):  # SIGINT/SIGTERM (modcore.interrupt): stop with the best found
             code = solver.solve(cp, _incumbent_callback(model, gmap, self._progress))
@@ -342,6 +409,8 @@ class CpsatBackend(Backend):
             inexact_rows=sum(not r.exact for r in rows),
             enforced_rows=enforced,
             from_warm_start=from_warm_start,
+            write_seconds=written,
+            squares=squares,
         )
 
     def _refine(
@@ -353,8 +422,13 @@ class CpsatBackend(Backend):
         options: SolveOptions,
         deadline: float | None,
         details: dict[str, Any],
+        write_seconds: float = 0.0,
+        reserve: float = 0.0,
     ) -> tuple[np.ndarray, float, int]:
         """Search the grid again, shifted to hold the polished ``x`` (its point 0, hinted), while it improves.
+
+        A round starts only with :data:`MIN_REFINE_SECONDS` left beyond twice ``write_seconds`` (what
+        writing the first grid model took: the round writes one as big, and CP-SAT loads it).
 
         The first grid cannot tell apart side choices whose grid points cost
         the same; on a grid through the polished solution the search starts
@@ -366,14 +440,15 @@ class CpsatBackend(Backend):
         improved = 0
         history = [objective]
         for done in range(rounds):
-            if interrupt.requested() or deadline is not None and deadline - time.perf_counter() < MIN_REFINE_SECONDS:
+            needed = MIN_REFINE_SECONDS + 2.0 * write_seconds
+            if interrupt.requested() or deadline is not None and deadline - time.perf_counter() < needed:
                 break
             try:
                 gmap = self._grid_map(model, center=x)
             except GridError:
                 break
-            seconds = _budget(deadline, 1.0 / (rounds - done))
-            found = self._grid_solve(model, gmap, options, seconds, x, complete_hint=False)
+            found = self._grid_solve(model, gmap, options, deadline, 1.0 / (rounds - done), reserve, x,
+                                     complete_hint=False)
             if not found.pool:
                 break
             best = polish_pool(model, found.pool, qp_backend, options, deadline, {})
@@ -441,15 +516,30 @@ class CpsatBackend(Backend):
         """
         from ortools.sat.python import cp_model
 
+        def no_time(when: str) -> BackendResult:
+            return BackendResult(Status.NO_SOLUTION, wall_seconds=time.perf_counter() - start, details=details,
+                                 message=f"{why}; time limit reached {when} the outer grid model (which could "
+                                         "prove the model infeasible): no solution known")
+
+        if deadline is not None and deadline - time.perf_counter() < MIN_CPSAT_SECONDS:
+            return no_time("before")
         cp = cp_model.CpModel()
         assert gmap.outer_lo is not None and gmap.outer_hi is not None
         z = add_variables(cp, gmap, gmap.outer_lo, gmap.outer_hi)
         indicator, value = row_indicator(model), indicator_values(model)
-        for row in integer_rows(model, gmap, outer=True):
+        try:
+            outer_rows = integer_rows(model, gmap, outer=True, deadline=deadline)
+        except GridDeadline:
+            return no_time("while writing")
+        for count, row in enumerate(outer_rows):
+            if deadline is not None and count % CHECK_EVERY == 0 and time.perf_counter() > deadline:
+                return no_time("while writing")
             literal = None
             if indicator[row.row] >= 0:
                 literal = z[indicator[row.row]] if value[row.row] == 1 else z[indicator[row.row]].Not()
             add_row(cp, z, row, literal)
+        if deadline is not None and deadline - time.perf_counter() < MIN_CPSAT_SECONDS:
+            return no_time("after writing")
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, _budget(deadline, 1.0))
         with interrupt.stoppable(solver.stop_search):
@@ -497,6 +587,19 @@ class GridSolve:
     inexact_rows: int
     enforced_rows: int
     from_warm_start: bool
+    write_seconds: float = 0.0
+    squares: str = ""
+
+
+NOT_STARTED = "NOT_STARTED"
+"""The :class:`GridSolve` status when CP-SAT was not started (no time left): not one of CP-SAT's own."""
+
+
+def _not_started(rows: list[Any], squares: str, written: float, why: str, hinted: np.ndarray | None = None) -> GridSolve:
+    """The outcome of a grid solve CP-SAT did not run for; the completed warm start is its only solution."""
+    return GridSolve(status=NOT_STARTED, pool=[] if hinted is None else [hinted], seconds=0.0, objective=None,
+                     bound=None, info=why, inexact_rows=sum(not r.exact for r in rows), enforced_rows=0,
+                     from_warm_start=hinted is not None, write_seconds=written, squares=squares)
 
 
 START_FEASIBILITY = 1e-6
@@ -531,12 +634,33 @@ def _keep_start(model: MIQPModel, warm_start: np.ndarray | None, outcome: Backen
     )
 
 
-def _budget(deadline: float | None, share: float) -> float | None:
-    """Seconds for the next CP-SAT solve: ``share`` of what is left, less a reserve for the polish."""
+def _completion_seconds(deadline: float | None, rows_seconds: float) -> float | None:
+    """Time for completing a partial warm start on the grid (None: no time for it).
+
+    At most :data:`HINT_COMPLETION_SECONDS`, at least 0.1 s, so it may end a little past the deadline on a
+    small model (the start is often the only solution there is); on a big one CP-SAT's own start (about
+    :data:`CPSAT_START_SHARE` of the time writing its rows took) has to fit before the deadline first.
+    """
+    if deadline is None:
+        return HINT_COMPLETION_SECONDS
+    left = deadline - time.perf_counter() - CPSAT_START_SHARE * rows_seconds
+    if left < -MIN_CPSAT_SECONDS:
+        return None
+    return min(HINT_COMPLETION_SECONDS, max(MIN_SUBSOLVE_SECONDS, left))
+
+
+def _budget(deadline: float | None, share: float, polish_seconds: float = 0.0) -> float | None:
+    """Seconds for the next CP-SAT solve: ``share`` of what is left, less a reserve for the polish.
+
+    The reserve is :data:`POLISH_RESERVE` of what is left, or ``polish_seconds`` (what one QP of this size
+    took) when more, at most half of what is left and :data:`POLISH_RESERVE_MAX`; never below 0 s (the caller
+    decides whether so little is worth starting CP-SAT for).
+    """
     if deadline is None:
         return None
-    left = deadline - time.perf_counter()
-    return max(0.05, share * (left - min(POLISH_RESERVE_MAX, POLISH_RESERVE * max(left, 0.0))))
+    left = max(deadline - time.perf_counter(), 0.0)
+    reserve = min(POLISH_RESERVE_MAX, 0.5 * left, max(POLISH_RESERVE * left, polish_seconds))
+    return max(0.0, share * (left - reserve))
 
 
 @hookimpl

@@ -3,7 +3,8 @@
 Each distinct side choice of the pool (best first) is polished by
 :func:`modcore.polish.polish` (binaries fixed, the continuous QP solved by the
 QP backend handed in) until the deadline; :func:`until` cuts a solve's time
-limit to what is left.
+limit to what is left (each polish at least :data:`POLISH_FLOOR` seconds, so
+the first one runs however late: it is what makes a grid solution good).
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ from modcore.backend import Backend, BackendResult, SolveOptions
 from modcore.model import MIQPModel
 from modcore.polish import polish
 
-__all__ = ["polish_pool", "until"]
+__all__ = ["POLISH_FLOOR", "polish_pool", "until"]
+
+POLISH_FLOOR = 0.1
+"""Shortest time limit of one polish QP: past the deadline it stops there with what it has (issue 16.2)."""
 
 
 def polish_pool(
@@ -39,7 +43,7 @@ def polish_pool(
         if seen and deadline is not None and time.perf_counter() > deadline:
             break
         seen.add(key)
-        polished = polish(model, candidate, qp_backend, until(options, deadline))
+        polished = polish(model, candidate, qp_backend, until(options, deadline, POLISH_FLOOR))
         if len(seen) == 1:
             details["polish_status"], details["polish_message"] = polished.status.value, polished.message
         if polished.status.has_solution and polished.objective is not None:
@@ -49,8 +53,8 @@ def polish_pool(
     return best
 
 
-def until(options: SolveOptions, deadline: float | None) -> SolveOptions:
-    """``options`` with the time limit cut to what is left before ``deadline`` (at least a second)."""
+def until(options: SolveOptions, deadline: float | None, floor: float = 1.0) -> SolveOptions:
+    """``options`` with the time limit cut to what is left before ``deadline`` (at least ``floor`` seconds)."""
     if deadline is None:
         return options
-    return dataclasses.replace(options, time_limit=max(1.0, deadline - time.perf_counter()))
+    return dataclasses.replace(options, time_limit=max(floor, deadline - time.perf_counter()))

@@ -2,13 +2,16 @@
 
 Variables (:func:`add_variables`), rows (:func:`add_rows`, :func:`add_row`,
 :func:`add_enforced`), the objective with its squares (:func:`add_objective`,
-:data:`SQUARES`) and the warm start's hints (:func:`add_hints`); what CP-SAT
+:data:`SQUARES`, :func:`squares_for`) and the warm start's hints (:func:`add_hints`); what CP-SAT
 returns comes back as a model vector by :func:`grid_point`.  OR-Tools is
-imported only inside the functions that need it.
+imported only inside the functions that need it.  The writers take a
+``deadline`` (``time.perf_counter()`` seconds) and raise :class:`WriteStopped`
+past it: writing a big grid model takes seconds in Python (issue 16.2).
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -18,12 +21,41 @@ from modcore.errors import ConfigError
 from modcore.model import MIQPModel
 
 __all__ = [
-    "BINARY_ROWS", "HINT_COMPLETION_SECONDS", "SQUARES", "activity", "add_enforced", "add_hints", "add_objective",
-    "add_row", "add_rows", "add_variables", "grid_point", "indicator_values", "weighted_sum",
+    "BINARY_ROWS", "HINT_COMPLETION_SECONDS", "SECANT_CHORD_LIMIT", "SQUARES", "WriteStopped", "activity",
+    "add_enforced", "add_hints", "add_objective", "add_row", "add_rows", "add_variables", "grid_point",
+    "indicator_values", "squares_for", "weighted_sum",
 ]
 
-SQUARES = ("multiplication", "table", "secants")
-"""How ``z^2`` may be written: ``AddMultiplicationEquality``, an ``AddElement`` table, or secant epigraphs."""
+SQUARES = ("auto", "multiplication", "table", "secants")
+"""How ``z^2`` may be written: ``AddMultiplicationEquality``, an ``AddElement`` table, or secant epigraphs;
+``auto``: secants up to :data:`SECANT_CHORD_LIMIT` chords in all, else multiplication (:func:`squares_for`)."""
+SECANT_CHORD_LIMIT = 100_000
+"""Most secant chords (one row per grid cell of each squared variable) ``auto`` writes.  ROBOT-74 has
+738,880 (7,401 squares of 100 cells): 96 % of the CP-SAT model, 4-8 s to write in Python and 1-3 s of
+CP-SAT's start before its time limit applies; one multiplication per square is 7,401 constraints."""
+CHECK_EVERY = 256
+"""The writers look at the clock every this many rows or squares."""
+
+
+class WriteStopped(Exception):
+    """The deadline passed while the CP-SAT model was being written; ``done`` says how far it got."""
+
+    def __init__(self, done: str) -> None:
+        super().__init__(done)
+        self.done = done
+
+
+def _check_clock(deadline: float | None, count: int, total: int, what: str) -> None:
+    if deadline is not None and count % CHECK_EVERY == 0 and time.perf_counter() > deadline:
+        raise WriteStopped(f"{count} of {total} {what}")
+
+
+def squares_for(gmap: GridMap, objective: Any, squares: str) -> str:
+    """The encoding of ``z^2`` to write: ``squares`` itself, or for ``auto`` secants unless they are too many."""
+    if squares != "auto":
+        return squares
+    cells = gmap.hi[objective.square != 0] - gmap.lo[objective.square != 0]
+    return "secants" if int(cells.sum()) <= SECANT_CHORD_LIMIT else "multiplication"
 BINARY_ROWS = ("linear", "enforce")
 """How a row of one binary may be written: the same linear row in integers, or with ``only_enforce_if``."""
 HINT_COMPLETION_SECONDS = 0.5
@@ -38,11 +70,13 @@ def add_variables(cp: Any, gmap: GridMap, lo: np.ndarray, hi: np.ndarray) -> lis
     ]
 
 
-def add_rows(cp: Any, model: MIQPModel, gmap: GridMap, rows: list[IntegerRow], z: list[Any], enforce: bool) -> int:
+def add_rows(cp: Any, model: MIQPModel, gmap: GridMap, rows: list[IntegerRow], z: list[Any], enforce: bool,
+             deadline: float | None = None) -> int:
     """Add every integer row; with ``enforce`` a row of one binary uses only_enforce_if.  Returns how many did."""
     indicator, value = row_indicator(model), indicator_values(model)
     enforced = 0
-    for row in rows:
+    for count, row in enumerate(rows):
+        _check_clock(deadline, count, len(rows), "rows written")
         if indicator[row.row] >= 0:  # the model's own indicator rows: CP-SAT's enforcement literal
             literal = z[indicator[row.row]] if value[row.row] == 1 else z[indicator[row.row]].Not()
             add_row(cp, z, row, literal)
@@ -78,10 +112,14 @@ def add_enforced(cp: Any, model: MIQPModel, gmap: GridMap, row: IntegerRow, z: l
             cp.add(expr <= upper_side).only_enforce_if(literal)
 
 
-def add_objective(cp: Any, gmap: GridMap, objective: Any, z: list[Any], squares: str) -> None:
+def add_objective(cp: Any, gmap: GridMap, objective: Any, z: list[Any], squares: str,
+                  deadline: float | None = None) -> None:
     """Minimise the grid objective, each ``z^2`` written as ``squares`` says (see :data:`SQUARES`)."""
+    squares = squares_for(gmap, objective, squares)
     terms = []
-    for j in np.flatnonzero(objective.square):
+    squared = np.flatnonzero(objective.square)
+    for count, j in enumerate(squared):
+        _check_clock(deadline, count, len(squared), f"squares written ({squares})")
         lo, hi = int(gmap.lo[j]), int(gmap.hi[j])
         top = max(lo * lo, hi * hi)
         bottom = 0 if lo <= 0 <= hi else min(lo * lo, hi * hi)
@@ -104,14 +142,15 @@ def add_objective(cp: Any, gmap: GridMap, objective: Any, z: list[Any], squares:
 
 
 def add_hints(
-    cp: Any, model: MIQPModel, gmap: GridMap, z: list[Any], warm_start: np.ndarray, complete: bool = True
+    cp: Any, model: MIQPModel, gmap: GridMap, z: list[Any], warm_start: np.ndarray, complete: bool = True,
+    seconds: float | None = HINT_COMPLETION_SECONDS,
 ) -> np.ndarray | None:
     """Hint CP-SAT with the warm start on the grid; returns it as a grid solution when it is one.
 
     Values the start leaves open (NaN: the encoding's binaries) are
-    completed by a short CP-SAT solve with the given ones fixed, so that
-    CP-SAT gets a complete hint; the completed point is returned so that
-    the answer is never worse than the start.
+    completed by a short CP-SAT solve (``seconds``; None: not completed) with
+    the given ones fixed, so that CP-SAT gets a complete hint; the completed
+    point is returned so that the answer is never worse than the start.
     """
     from ortools.sat.python import cp_model
 
@@ -120,7 +159,7 @@ def add_hints(
         raise ConfigError(f"backend 'cpsat': warm start has {x0.size} values, the model {model.n_variables}")
     hint = gmap.to_z(x0)
     given = np.isfinite(hint) & ~gmap.fixed
-    if not complete:
+    if not complete or seconds is None:
         for j in np.flatnonzero(given):
             cp.add_hint(z[j], int(hint[j]))
         return None
@@ -130,7 +169,7 @@ def add_hints(
         completion.add(var == int(value))
     completion.clear_objective()
     solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = HINT_COMPLETION_SECONDS
+    solver.parameters.max_time_in_seconds = float(seconds)
     solver.parameters.num_workers = 1
     if solver.solve(completion) in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         values = np.array(list(solver.response_proto.solution), float)[: model.n_variables]
