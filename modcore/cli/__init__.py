@@ -16,6 +16,7 @@ Public names: :func:`main`, :func:`build_parser`, the exit codes.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from types import ModuleType
@@ -69,6 +70,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code = COMMANDS[args.command].run(args)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at the interpreter's exit
+        if argv is None:
+            # The command is done: the interpreter's final garbage collections skip what is left (0.9-1.1 s of
+            # the process's wall time once cvxpy is loaded, 0.1 s after this, measured under load; the OS takes
+            # the memory back).  Only as the command (argv from sys.argv), never for a caller of main(argv).
+            gc.freeze()
         return code
     except ModcoreError as exc:
         print(f"modcore: error: {_one_line(str(exc))}", file=sys.stderr)

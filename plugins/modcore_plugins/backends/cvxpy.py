@@ -1,10 +1,12 @@
 """cvxpy backend: the neutral MIQP as a cvxpy problem, solved by any installed MIQP-capable cvxpy solver.
 
 A continuous and a boolean vector variable (placed into the model's ``x`` by
-sparse selection matrices); rows as ``A_eq x == b``, ``A x <= u`` and
-``A x >= l`` (finite sides only); the objective, when ``P`` is diagonal (the
-model's usual form), as one weighted ``sum_squares`` per model block
-(``objective = "blocks"``), else ``0.5 quad_form(x, P)``.
+sparse selection matrices), the bounds as the variables' own (cvxpy's
+``bounds``: a solver that takes bounds gets no row for them); rows as
+``A_eq x == b``, ``A x <= u`` and ``A x >= l`` (finite sides only); the
+objective, when ``P`` is diagonal (the model's usual form), as one weighted
+``sum_squares`` per model block (``objective = "blocks"``), else
+``0.5 quad_form(x, P)``.
 
 Measured with SCIP here: one cone per squared term (``"separable"``) is what
 the SCIP backend does natively, but through cvxpy it is both slow to build
@@ -23,7 +25,19 @@ The time limit, gap, threads and seed are mapped per solver
 ``problem.solve`` (nested tables such as ``scip_params`` are merged).  The
 status is taken from the solver's own statistics where cvxpy's label is
 ambiguous: cvxpy reports a SCIP solve stopped by the time limit as
-``optimal_inaccurate``, which here becomes ``feasible``.
+``optimal_inaccurate``, which here becomes ``feasible``, and CPLEX's
+"optimal within the gap" (102) as ``optimal``, which here is ``optimal``
+only within :data:`CPLEX_PROOF_GAP`.
+
+The time limit covers the whole solve (issue 16.2): cvxpy's import (done in
+:meth:`CvxpyBackend.solve`, not when the backend is made), its compile, the
+solver's model and the solver, which is handed only what is left;
+:func:`fast_scip_solver` builds SCIP's model against the deadline.  A limit
+spent before the solver starts is ``no_solution`` saying where it went
+(``details``: ``import_seconds``, ``compile_seconds``, ``build_seconds``,
+``scip_seconds``).  On ``solver = "CPLEX"``, :meth:`CvxpyBackend.size_refusal`
+holds models to the Community Edition's 1000 variables and 1000 rows, counted
+as cvxpy writes them.
 """
 
 from __future__ import annotations
