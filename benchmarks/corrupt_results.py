@@ -51,73 +51,13 @@ from modcore.cli import main
 from modcore.costs import compute_costs
 from modcore.scene_io import load_scene
 from modcore.spec_dynamics import spec_robot_dynamics
+from modcore.testing.scene_texts import (DOUBLE_INTEGRATOR_SCENE_TOML, EVERY_KEY_SCENE_TOML,
+                                         INFEASIBLE_SCENE_TOML, renamed)
 
-TINY = """\
-name = "tiny"
-horizon = 6
-tau = 0.5
-[robot]
-model = "single_integrator"
-radius = 0.2
-start = [0.0, 0.0]
-goal = [2.0, 0.0]
-u_max = 1.0
-[robot.bounds]
-x = [-0.5, 2.5]
-y = [-1.0, 1.0]
-[[obstacles]]
-name = "A"
-position = [1.0, 0.0]
-radius = 0.2
-s_max = 1.0
-[[obstacles]]
-name = "B"
-position = [1.0, 0.8]
-radius = 0.1
-s_max = 0.0
-weight = 2.0
-s_bounds = { y = [-0.5, 0.0] }
-bounds = { x = [0.5, 1.5], y = [0.0, 1.0] }
-"""
-
-DOUBLE = """\
-name = "double"
-horizon = 6
-tau = 0.5
-[robot]
-model = "double_integrator"
-radius = 0.2
-start = [0.0, 0.0]
-goal = [1.5, 0.0]
-u_max = 1.0
-v_max = 1.0
-[robot.bounds]
-x = [-0.5, 2.0]
-y = [-1.0, 1.0]
-[[obstacles]]
-name = "A"
-position = [0.8, 0.0]
-radius = 0.2
-s_max = 1.0
-"""
-
-INFEASIBLE = """\
-name = "infeasible"
-horizon = 4
-tau = 0.5
-[robot]
-model = "double_integrator"
-radius = 0.1
-start = [0.0, 0.0]
-start_state = [0.0, 0.0, 2.0, 0.0]
-goal = [3.0, 0.0]
-u_max = 0.1
-[[obstacles]]
-name = "wall"
-position = [1.0, 0.0]
-radius = 0.3
-s_max = 0.0
-"""
+# one copy of each small scene, shared with the tests (modcore.testing.scene_texts)
+TINY = renamed(EVERY_KEY_SCENE_TOML, "tiny")
+DOUBLE = DOUBLE_INTEGRATOR_SCENE_TOML
+INFEASIBLE = INFEASIBLE_SCENE_TOML
 
 SQUARE = Path(__file__).resolve().parents[1] / "examples" / "scenes" / "square.toml"
 

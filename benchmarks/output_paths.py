@@ -45,26 +45,10 @@ from unittest import mock
 import modcore.atomic_write as atomic_write
 from modcore.cli import main
 from modcore.planner import Planner
+from modcore.testing.scene_texts import EVERY_KEY_SCENE_TOML, renamed
 
-SCENE = """\
-name = "paths"
-horizon = 5
-tau = 0.5
-[robot]
-model = "single_integrator"
-radius = 0.2
-start = [0.0, 0.0]
-goal = [2.0, 0.0]
-u_max = 1.0
-[robot.bounds]
-x = [-0.5, 2.5]
-y = [-1.0, 1.0]
-[[obstacles]]
-name = "A"
-position = [1.0, 0.0]
-radius = 0.2
-s_max = 1.0
-"""
+SCENE = renamed(EVERY_KEY_SCENE_TOML, "paths")
+"""The scene every row solves (T = 6, one movable and one fixed obstacle; one copy shared with the tests)."""
 
 
 @dataclass

@@ -7,6 +7,8 @@ so that a SCIP solve of it takes well under a second.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import sys
 import tomllib
 from pathlib import Path
@@ -20,6 +22,9 @@ from modcore.backend import Status
 from modcore.plugin import default_registry
 from modcore.result import Result
 from modcore.scene import ObstacleSpec, RobotSpec, Scene, Weights
+# the scene texts, one copy shared with benchmarks/ (modcore.testing.scene_texts), re-exported for the tests
+from modcore.testing.scene_texts import CORRIDOR_SCENE_TOML, INFEASIBLE_SCENE_TOML  # noqa: F401
+from modcore.testing.scene_texts import EVERY_KEY_SCENE_TOML as VALID_SCENE_TOML
 
 MODCORE_SCRIPT = Path(sys.executable).with_name("modcore")
 """The console script installed with the package, next to the venv's python."""
@@ -27,65 +32,18 @@ MODCORE_SCRIPT = Path(sys.executable).with_name("modcore")
 SOLVER_TIME_LIMIT = 20.0
 """Time limit for every SCIP solve of a tiny scene (they take well under a second)."""
 
-VALID_SCENE_TOML = """\
-name = "valid"
-horizon = 6
-tau = 0.5
 
-[weights]
-alpha_r = 0.5
-alpha_o = 100.0
-alpha_re = 10.0
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    """``modcore ARGV`` in this process: the exit code (argparse's exit taken as its code), stdout and stderr."""
+    from modcore.cli import main
 
-[robot]
-model = "single_integrator"
-radius = 0.2
-start = [0.0, 0.0]
-goal = [2.0, 0.0]
-u_max = 1.0
-
-[robot.bounds]
-x = [-0.5, 2.5]
-y = [-1.0, 1.0]
-
-[[obstacles]]
-name = "A"
-position = [1.0, 0.0]
-radius = 0.2
-s_max = 1.0
-
-[[obstacles]]
-name = "B"
-position = [1.0, 0.8]
-radius = 0.1
-s_max = 0.0
-weight = 2.0
-s_bounds = { y = [-0.5, 0.0] }
-bounds = { x = [0.5, 1.5], y = [0.0, 1.0] }
-"""
-"""A scene file that uses every key of the spec; it must load."""
-
-INFEASIBLE_SCENE_TOML = """\
-name = "infeasible"
-horizon = 4
-tau = 0.5
-
-[robot]
-model = "double_integrator"
-radius = 0.1
-start = [0.0, 0.0]
-start_state = [0.0, 0.0, 2.0, 0.0]
-goal = [3.0, 0.0]
-u_max = 0.1
-
-[[obstacles]]
-name = "wall"
-position = [1.0, 0.0]
-radius = 0.3
-s_max = 0.0
-"""
-"""A double integrator moving at 2 m/s with at most 0.1 m/s^2 of braking hits a fixed
-obstacle at step 2 whatever it does (see :func:`infeasible_scene`)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
 
 
 def valid_scene_dict() -> dict[str, Any]:

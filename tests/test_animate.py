@@ -2,28 +2,16 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import run_cli as run
 from modcore.animate import AnimationFrames, animation_path, ffmpeg_path, write_animation
 from modcore.atomic_write import OutputRefused
-from modcore.cli import main
 from modcore.scenegen import scene_to_toml
 from test_plot_figures import HORIZON, pushed_case
-
-
-def run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 2
-    return code, out.getvalue(), err.getvalue()
 
 
 def test_the_gif_has_one_frame_per_step(tmp_path):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import sqlite3
 import stat
@@ -11,43 +9,16 @@ from pathlib import Path
 
 import pytest
 
+from conftest import CORRIDOR_SCENE_TOML, run_cli
 from modcore.bench import runner
 from modcore.bench.matrix import Cell, Matrix, apply_axes, load_matrix, matrix_from_dict, parse_list
 from modcore.bench.report import format_table, with_epsilon
 from modcore.bench.runner import run_isolated, run_matrix
 from modcore.bench.store import Store, stored_incumbents
-from modcore.cli import main
 from modcore.errors import ConfigError
 from modcore.scene_io import load_scene
 
-TINY_SCENE = """\
-name = "tiny"
-horizon = 6
-tau = 0.5
-
-[robot]
-model = "single_integrator"
-radius = 0.2
-start = [0.0, 0.0]
-goal = [2.5, 0.0]
-u_max = 1.0
-
-[robot.bounds]
-x = [-0.5, 3.0]
-y = [-0.3, 0.3]
-
-[[obstacles]]
-name = "A"
-position = [1.0, 0.0]
-radius = 0.2
-s_max = 1.0
-
-[[obstacles]]
-name = "B"
-position = [2.0, 0.1]
-radius = 0.2
-s_max = 1.0
-"""
+TINY_SCENE = CORRIDOR_SCENE_TOML
 """Two obstacles in a corridor too narrow to pass them: both must move; SCIP proves it in well under a second."""
 
 TIME_LIMIT = 20.0
@@ -59,16 +30,6 @@ def tiny_file(tmp_path: Path) -> Path:
     path = tmp_path / "tiny.toml"
     path.write_text(TINY_SCENE)
     return path
-
-
-def run_cli(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 2
-    return code, out.getvalue(), err.getvalue()
 
 
 def fake_child(tmp_path: Path, body: str) -> tuple[str, ...]:

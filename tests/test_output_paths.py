@@ -6,9 +6,7 @@ happens to the paths before and after it.
 
 from __future__ import annotations
 
-import contextlib
 import errno
-import io
 import json
 import os
 import stat
@@ -16,23 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import go_around_scene, straight_line_result
+from conftest import go_around_scene, run_cli as run, straight_line_result
 from modcore import atomic_write
 from modcore.atomic_write import (OutputRefused, atomic_write_text, check_output_path, write_with_fallback)
-from modcore.cli import main
 from modcore.planner import Planner
 from modcore.scenegen import scene_to_toml
 from modcore.solver_support import IPOPT_OPTIONS, ipopt_option_file
-
-
-def run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 2
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture()

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from conftest import CORRIDOR_SCENE_TOML
 from modcore.backend import Backend, BackendResult, Capabilities, SolveOptions, Status
 from modcore.cli.progress import PLAIN_PREFIX, ProgressDisplay, choose_mode
 from modcore.config import SolveConfig
@@ -22,34 +23,7 @@ from modcore.progress import BACKEND_KINDS, Progress, ProgressReporter, progress
 from modcore.scene_io import load_scene
 from modcore.testing.checks_backend import _progress_problems
 
-TINY_SCENE = """\
-name = "tiny"
-horizon = 6
-tau = 0.5
-
-[robot]
-model = "single_integrator"
-radius = 0.2
-start = [0.0, 0.0]
-goal = [2.5, 0.0]
-u_max = 1.0
-
-[robot.bounds]
-x = [-0.5, 3.0]
-y = [-0.3, 0.3]
-
-[[obstacles]]
-name = "A"
-position = [1.0, 0.0]
-radius = 0.2
-s_max = 1.0
-
-[[obstacles]]
-name = "B"
-position = [2.0, 0.1]
-radius = 0.2
-s_max = 1.0
-"""
+TINY_SCENE = CORRIDOR_SCENE_TOML
 """Two obstacles in a corridor too narrow to pass them (test_bench's scene): SCIP proves it in under a second."""
 
 SCRIPT = [("incumbent", 10.0, 2.0), ("incumbent", 12.0, None), ("bound", None, 4.0), ("incumbent", 8.0, None),

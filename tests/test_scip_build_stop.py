@@ -1,4 +1,4 @@
-"""SCIP's model build stops at the solve's time limit and on SIGINT/SIGTERM (issue 16: GRID-25 at T = 1000 took 24.9 s for 2 s)."""
+"""SCIP's model build stops at the time limit and on SIGINT/SIGTERM (issue 16: GRID-25, T = 1000: 24.9 s for 2 s)."""
 
 from __future__ import annotations
 

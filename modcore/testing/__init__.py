@@ -11,6 +11,9 @@ Public API
 ``reference_problem``, ``REFERENCE_PROBLEMS``, ``ReferenceProblem``, ``enumerate_optimum``
     The reference problems with their known optima, and the independent
     enumeration that established them.
+``EVERY_KEY_SCENE_TOML``, ``CORRIDOR_SCENE_TOML``, ``DOUBLE_INTEGRATOR_SCENE_TOML``, ``INFEASIBLE_SCENE_TOML``, ``renamed``
+    Small scene files as TOML text (:mod:`modcore.testing.scene_texts`), one
+    copy for the project's tests and benchmark scripts.
 
 The pytest plugin (``pytest --modcore-plugin NAME``) lives in
 :mod:`modcore.testing.pytest_plugin`; ``modcore check NAME`` runs the same suite
@@ -44,6 +47,11 @@ _EXPORTS = {
     "SuiteReport": "suite",
     "checks_for": "suite",
     "run_checks": "suite",
+    "CORRIDOR_SCENE_TOML": "scene_texts",
+    "DOUBLE_INTEGRATOR_SCENE_TOML": "scene_texts",
+    "EVERY_KEY_SCENE_TOML": "scene_texts",
+    "INFEASIBLE_SCENE_TOML": "scene_texts",
+    "renamed": "scene_texts",
 }
 """Public name -> submodule.  Loaded on first use, so that the pytest plugin (a submodule,
 loaded by every pytest run) costs nothing until the suite is asked for."""
