@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
 
 from modcore.cli.common import (EXIT_NO_SOLUTION, EXIT_SOLVED, integer, load_scene, nonnegative_float,
                                 option_flag, output_path, positive_float, save_output)
@@ -218,7 +217,7 @@ def summary(scene, result, args: argparse.Namespace, written: list[str] | None =
 
 def moved_line(result, threshold: float = DEFAULT_MOVED_THRESHOLD) -> str:  # type: ignore[no-untyped-def]
     """``moved: A by 2 m, B by 1.5 m; 3 obstacles moved < 1 cm``: named above ``threshold`` metres, counted below."""
-    distances = {name: float(np.hypot(d[0], d[1])) for name, d in result.displacements.items()}
+    distances = {name: math.hypot(float(d[0]), float(d[1])) for name, d in result.displacements.items()}
     named = [f"{name} by {distance:.3g} m" for name, distance in distances.items() if distance > threshold]
     small = sum(1 for distance in distances.values() if 0 < distance <= threshold)
     unit = f"{threshold * 100:g} cm" if threshold < 1 else f"{threshold:g} m"
