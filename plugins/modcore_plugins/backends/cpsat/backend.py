@@ -253,7 +253,7 @@ class CpsatBackend(Backend):
                                                         if qp_backend is not None else
                                                         "; without the polish (polish = false) no relaxation is solved"))
         if qp_backend is not None:
-            relax_deadline = None if deadline is None else start + RELAXATION_SHARE * float(options.time_limit)
+            relax_deadline = None if options.time_limit is None else start + RELAXATION_SHARE * options.time_limit
             relaxed = qp_backend.solve(model.relaxed(), until(options, relax_deadline, MIN_SUBSOLVE_SECONDS))
             details["relaxation_seconds"] = round(time.perf_counter() - start, 3)
             details["relaxation_status"] = relaxed.status.value
@@ -378,9 +378,14 @@ class CpsatBackend(Backend):
                                 f"({stop.done} in {written:.2f} s): CP-SAT did not start", hinted)
         cp_written = time.perf_counter() - writing  # what CP-SAT's own start scales with (CPSAT_START_SHARE)
         written = time.perf_counter() - building
+        if share < 1.0 and deadline is not None and \
+                (1.0 - share) * (deadline - time.perf_counter()) < MIN_REFINE_SECONDS + 2.0 * written:
+            share = 1.0  # no refinement round would fit after this search (see _refine): it gets all
         seconds = _budget(deadline, share, reserve)
-        if seconds is not None:
+        if seconds is not None and deadline is not None:
             seconds -= CPSAT_START_SHARE * cp_written
+            if seconds < MIN_CPSAT_SECONDS:  # too short with the polish's reserve: a grid solution beats none
+                seconds = share * max(0.0, deadline - time.perf_counter()) - CPSAT_START_SHARE * cp_written
         if seconds is not None and seconds < MIN_CPSAT_SECONDS:
             return _not_started(rows, squares, written, f"time limit reached: {seconds:.2f} s left after writing "
                                 f"the CP-SAT model in {written:.2f} s, too little to start CP-SAT", hinted)
