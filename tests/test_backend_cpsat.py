@@ -274,7 +274,36 @@ def test_cpsat_gets_only_the_time_left(monkeypatch) -> None:  # type: ignore[no-
     result = cpsat(registry=default_registry()).solve(model, SolveOptions(time_limit=4.0))
     assert result.status is Status.FEASIBLE and model.max_violation(result.x) <= 1e-6
     assert limits and all(seconds is not None and at + seconds <= begin + 4.0 for at, seconds in limits)
-    assert limits[0][1] < 4.0 - (limits[0][0] - begin) - 0.05  # the polish's reserve is kept back
+
+
+@pytest.mark.solver
+def test_cpsat_stops_at_its_first_solution_past_the_polish_reserve_point() -> None:
+    import time
+
+    from ortools.sat.python import cp_model
+
+    from modcore_plugins.backends.cpsat.backend import _SearchWatch
+
+    # market split (Cornuejols-Dawande, 4 x 30) as least total slack: solutions at once, no proof in seconds
+    rng = np.random.default_rng(7)
+    a = rng.integers(0, 100, size=(4, 30))
+    cp = cp_model.CpModel()
+    x = [cp.new_bool_var(f"x{j}") for j in range(30)]
+    slack = []
+    for i in range(4):
+        s = cp.new_int_var(-3000, 3000, f"s{i}")
+        cp.add(sum(int(a[i, j]) * x[j] for j in range(30)) - int(a[i].sum()) // 2 == s)
+        slack.append(cp.new_int_var(0, 3000, f"abs{i}"))
+        cp.add_abs_equality(slack[-1], s)
+    cp.minimize(sum(slack))
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds, solver.parameters.num_workers = 5.0, 1
+    model = built(single()).model
+    watch = _SearchWatch(solver, model, build_grid_map(model, 0.05), None, stop_after=0.3)
+    begin = time.perf_counter()
+    with watch:
+        code = solver.solve(cp, watch.callback)
+    assert code == cp_model.FEASIBLE and watch.found and time.perf_counter() - begin < 2.0
 
 
 @pytest.mark.solver

@@ -42,9 +42,10 @@ beyond: the paper domains have 100 cells per obstacle velocity, ROBOT-74
 Time (issue 16.2).  Everything counts against the time limit: the
 relaxation gets at most a quarter of it, putting the rows on the grid and
 writing the ``CpModel`` stop at the deadline, CP-SAT gets what is left less
-the polish's reserve and an allowance for loading the model, and is not
-started with less than a quarter of a second; the refinement and the outer
-model start only with time for them (``no_solution`` says which phase ran out).
+an allowance for loading the model and stops at its first solution once only
+the polish's reserve is left; it is not started with less than a quarter of a
+second; the refinement and the outer model start only with time for them
+(``no_solution`` says which phase ran out).
 
 The polish.  The best grid solutions CP-SAT found (``solution_pool``, one per
 side choice) are each polished by :func:`modcore.polish.polish` (binaries
@@ -90,6 +91,7 @@ promise.
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -348,8 +350,9 @@ class CpsatBackend(Backend):
         """One CP-SAT solve of the grid model; its solutions come back as model vectors, best first.
 
         Writing the model counts against the time (issue 16.2): it stops at the deadline, and CP-SAT gets
-        ``share`` of what is left after it, less the polish's reserve (:func:`_budget`), or does not start
-        with less than :data:`MIN_CPSAT_SECONDS` left (status :data:`NOT_STARTED`, the reason in ``info``).
+        ``share`` of what is left after it less an allowance for its start (:data:`CPSAT_START_SHARE`),
+        stopping at its first solution past the polish's reserve point (:func:`_budget`, :class:`_SearchWatch`),
+        or does not start with less than :data:`MIN_CPSAT_SECONDS` (status :data:`NOT_STARTED`, why in ``info``).
         """
         from ortools.sat.python import cp_model
 
@@ -381,18 +384,21 @@ class CpsatBackend(Backend):
         if share < 1.0 and deadline is not None and \
                 (1.0 - share) * (deadline - time.perf_counter()) < MIN_REFINE_SECONDS + 2.0 * written:
             share = 1.0  # no refinement round would fit after this search (see _refine): it gets all
-        seconds = _budget(deadline, share, reserve)
-        if seconds is not None and deadline is not None:
-            seconds -= CPSAT_START_SHARE * cp_written
-            if seconds < MIN_CPSAT_SECONDS:  # too short with the polish's reserve: a grid solution beats none
-                seconds = share * max(0.0, deadline - time.perf_counter()) - CPSAT_START_SHARE * cp_written
+        # CP-SAT may search until the deadline (less the allowance for its start); past the polish's reserve
+        # point it stops at its first grid solution, so a search that finds one late still gets it polished
+        seconds = stop_after = None
+        if deadline is not None:
+            allowance = CPSAT_START_SHARE * cp_written
+            seconds = share * max(0.0, deadline - time.perf_counter()) - allowance
+            stop_after = (_budget(deadline, share, reserve) or 0.0) - allowance
         if seconds is not None and seconds < MIN_CPSAT_SECONDS:
             return _not_started(rows, squares, written, f"time limit reached: {seconds:.2f} s left after writing "
                                 f"the CP-SAT model in {written:.2f} s, too little to start CP-SAT", hinted)
         solver = cp_model.CpSolver()
         self._set_parameters(solver, options, seconds)
-        with interrupt.stoppable(solver.stop_search):  # SIGINT/SIGTERM (modcore.interrupt): stop with the best found
-            code = solver.solve(cp, _incumbent_callback(model, gmap, self._progress))
+        search = _SearchWatch(solver, model, gmap, self._progress, stop_after)
+        with interrupt.stoppable(solver.stop_search), search:  # SIGINT/SIGTERM: stop with the best found
+            code = solver.solve(cp, search.callback)
         pool: list[np.ndarray] = []
         if code in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             response = solver.response_proto
@@ -562,21 +568,51 @@ class CpsatBackend(Backend):
         )
 
 
-def _incumbent_callback(model: MIQPModel, gmap: GridMap, progress: ProgressReporter | None) -> Any:
-    """A CP-SAT solution callback firing each grid solution as an incumbent of the model (None: no progress)."""
-    if progress is None:
-        return None
-    from ortools.sat.python import cp_model
+class _SearchWatch:
+    """What watches one CP-SAT search: each grid solution fired as an incumbent (progress), and the search
+    stopped at its first solution once ``stop_after`` seconds have passed (the polish's reserve point).
 
-    class Incumbents(cp_model.CpSolverSolutionCallback):  # type: ignore[misc]
-        def on_solution_callback(self) -> None:
-            try:  # the model's objective at the grid point, not CP-SAT's (integer-scaled) objective
-                x = grid_point(gmap, self.response_proto.solution, model.n_variables)
-                progress.incumbent(model.objective_value(x), message="grid solution")
-            except Exception:  # noqa: BLE001 -- progress must never break the search
-                pass
+    ``callback`` is CP-SAT's solution callback (None when neither is wanted); used as a context manager it
+    runs the timer that stops a search holding a solution at ``stop_after``.
+    """
 
-    return Incumbents()
+    def __init__(self, solver: Any, model: MIQPModel, gmap: GridMap, progress: ProgressReporter | None,
+                 stop_after: float | None) -> None:
+        from ortools.sat.python import cp_model
+
+        self.solver, self.found = solver, False
+        self.stop_at = None if stop_after is None else time.perf_counter() + max(0.0, stop_after)
+        self._timer: threading.Timer | None = None
+        watch = self
+
+        class Solutions(cp_model.CpSolverSolutionCallback):  # type: ignore[misc]
+            def on_solution_callback(self) -> None:
+                watch.found = True
+                if progress is not None:
+                    try:  # the model's objective at the grid point, not CP-SAT's (integer-scaled) objective
+                        x = grid_point(gmap, self.response_proto.solution, model.n_variables)
+                        progress.incumbent(model.objective_value(x), message="grid solution")
+                    except Exception:  # noqa: BLE001 -- progress must never break the search
+                        pass
+                if watch.stop_at is not None and time.perf_counter() >= watch.stop_at:
+                    self.stop_search()
+
+        self.callback = Solutions() if progress is not None or self.stop_at is not None else None
+
+    def _stop_if_found(self) -> None:
+        if self.found:
+            self.solver.stop_search()
+
+    def __enter__(self) -> _SearchWatch:
+        if self.stop_at is not None:
+            self._timer = threading.Timer(max(0.0, self.stop_at - time.perf_counter()), self._stop_if_found)
+            self._timer.daemon = True
+            self._timer.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
 
 
 @dataclass
