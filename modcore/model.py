@@ -48,10 +48,12 @@ from __future__ import annotations
 import dataclasses
 from copy import deepcopy
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:  # imported where a matrix is built: a solve that never builds one does not pay for scipy
+    import scipy.sparse as sp
 
 ArrayLike = np.ndarray | float | int | Sequence[float]
 RowSelection = str | Sequence[str] | np.ndarray | Sequence[int]
@@ -397,6 +399,8 @@ class MIQPModel:
         """The row matrix, ``n_rows x n_variables``, CSR."""
 
         def build() -> sp.csr_matrix:
+            import scipy.sparse as sp
+
             if not self._rows:
                 return sp.csr_matrix((self._m, self._n))
             r = np.concatenate([t[0] for t in self._rows])
@@ -464,6 +468,8 @@ class MIQPModel:
         if np.any(coef < 0):
             raise ValueError(f"objective rows {name!r}: a coefficient of an objective term is negative")
         values, columns = _stack_terms(terms, count)
+        import scipy.sparse as sp
+
         linear = sp.csr_matrix(
             (values.reshape(-1), (np.repeat(np.arange(count), values.shape[1]), columns.reshape(-1))), shape=(count, self._n)
         )
@@ -518,6 +524,8 @@ class MIQPModel:
         """The symmetric PSD objective matrix (objective ``0.5 x'Px``), CSC."""
 
         def build() -> sp.csc_matrix:
+            import scipy.sparse as sp
+
             if not self._p_terms:
                 return sp.csc_matrix((self._n, self._n))
             r = np.concatenate([t[0] for t in self._p_terms])
@@ -539,21 +547,64 @@ class MIQPModel:
 
         return self._cached("q", build)
 
+    def _p_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``P``'s stored entries ``(row, column, value)``, repeats summed, column by column (``P`` without scipy)."""
+
+        def build() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            if not self._p_terms:
+                return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+            n = max(self._n, 1)
+            r = np.concatenate([t[0] for t in self._p_terms]).astype(np.int64)
+            c = np.concatenate([t[1] for t in self._p_terms]).astype(np.int64)
+            v = np.concatenate([t[2] for t in self._p_terms]).astype(float)
+            keys, inverse = np.unique(c * n + r, return_inverse=True)
+            return keys % n, keys // n, np.bincount(inverse.reshape(-1), weights=v, minlength=keys.size)
+
+        return self._cached("P_entries", build)
+
     @property
     def has_quadratic_objective(self) -> bool:
         """True when ``P`` has a non-zero entry."""
-        return self.P.nnz > 0 and bool(np.any(self.P.data != 0))
+        return bool(np.any(self._p_entries()[2] != 0))
 
     @property
     def is_separable(self) -> bool:
         """True when ``P`` is diagonal (every quadratic term is ``w x_j^2``)."""
-        p = self.P.tocoo()
-        return bool(np.all((p.row == p.col) | (p.data == 0)))
+        r, c, v = self._p_entries()
+        return bool(np.all((r == c) | (v == 0)))
+
+    def p_diagonal(self) -> np.ndarray:
+        """The diagonal of ``P``, as ``P.diagonal()``, without building ``P`` (nor importing scipy)."""
+        r, c, v = self._p_entries()
+        on = r == c
+        return np.bincount(r[on], weights=v[on], minlength=self._n).astype(float)
+
+    def row_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``A`` as CSR arrays ``(indptr, indices, data)`` -- repeats summed, columns sorted -- without scipy.
+
+        The same arrays as ``A.tocsr()``'s, for a backend that only reads the rows (cplex), so that its solve
+        never imports scipy.
+        """
+
+        def build() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            indptr = np.zeros(self._m + 1, np.int64)
+            if not self._rows:
+                return indptr, np.zeros(0, np.int64), np.zeros(0)
+            n = max(self._n, 1)
+            r = np.concatenate([t[0] for t in self._rows]).astype(np.int64)
+            c = np.concatenate([t[1] for t in self._rows]).astype(np.int64)
+            v = np.concatenate([t[2] for t in self._rows]).astype(float)
+            keys, inverse = np.unique(r * n + c, return_inverse=True)
+            np.cumsum(np.bincount(keys // n, minlength=self._m), out=indptr[1:])
+            return indptr, keys % n, np.bincount(inverse.reshape(-1), weights=v, minlength=keys.size)
+
+        return self._cached("A_arrays", build)
 
     def objective_value(self, x: np.ndarray) -> float:
         """``0.5 x'Px + q'x + c`` at ``x``."""
         x = np.asarray(x, float)
-        return float(0.5 * x @ (self.P @ x) + self.q @ x + self.constant)
+        r, c, v = self._p_entries()
+        return float(0.5 * np.sum(v * x[r] * x[c]) + self.q @ x + self.constant)
 
     # ---- reading a solution -------------------------------------------------------
     def value(self, x: np.ndarray, block: str) -> np.ndarray:
@@ -582,8 +633,8 @@ class MIQPModel:
             "variables": self.n_variables,
             "binaries": self.n_binaries,
             "rows": self.n_rows,
-            "nonzeros": int(self.A.nnz),
-            "quadratic_nonzeros": int(self.P.nnz),
+            "nonzeros": int(self.row_arrays()[1].size),
+            "quadratic_nonzeros": int(self._p_entries()[2].size),
             **({"cone_rows": sum(len(r.epigraph) for r in self.cone_rows),
                 "objective_rows": sum(len(r.lower) for r in self.objective_rows)} if self.has_cuts else {}),
         }

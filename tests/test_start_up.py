@@ -6,8 +6,12 @@ import importlib
 import json
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 import modcore
+from modcore.model import MIQPModel
 
 HEAVY = ("numpy", "scipy", "scipy.sparse", "shapely", "pluggy", "importlib.metadata")
 
@@ -63,3 +67,72 @@ def test_import_modcore_and_the_command_line_stay_light() -> None:
                    "    except SystemExit:\n"
                    "        pass\n")
     assert _fresh(schema_help) == []
+
+
+# ---- the model without scipy: the arrays a solve reads are the scipy matrices' own ---------------------
+
+
+def _model_with_repeats() -> MIQPModel:
+    """A model whose rows and P repeat entries (summed), with one repeat summing to zero, and an empty row."""
+    import numpy as np
+
+    m = MIQPModel()
+    x = m.add_variables("x", (5,), lower=-3.0, upper=4.0)
+    m.add_variables("b", (2,), binary=True)
+    m.add_rows("pairs", [(1.0, x[:4]), (2.0, x[1:]), (-1.0, x[:4])], lower=0.0)  # x[:4] cancels: explicit zeros
+    m.add_rows("again", [(0.5, x[[4, 0, 4]]), (1.5, x[[4, 2, 2]])], upper=[1.0, 2.0, 3.0])
+    m.add_rows("empty", [], lower=-1.0)
+    m.add_squares(x[[0, 2, 2]], [1.0, 0.5, 0.25])
+    m.add_quadratic(np.array([0, 1, 3, 3]), np.array([1, 0, 3, 3]), [0.2, 0.2, 1.0, -1.0])  # P[3, 3] sums to 0
+    m.add_linear(x[[1, 4]], [1.0, -2.0])
+    m.add_constant(3.5)
+    return m
+
+
+def test_the_row_arrays_are_a_csr_matrixs_own() -> None:
+    import numpy as np
+
+    m = _model_with_repeats()
+    a = m.A.tocsr()
+    indptr, indices, data = m.row_arrays()
+    np.testing.assert_array_equal(indptr, a.indptr)
+    np.testing.assert_array_equal(indices, a.indices)
+    np.testing.assert_array_equal(data, a.data)
+    assert m.summary()["nonzeros"] == a.nnz and m.summary()["quadratic_nonzeros"] == m.P.nnz
+
+
+def test_the_objective_without_scipy_is_the_matrix_objective() -> None:
+    import numpy as np
+
+    m = _model_with_repeats()
+    np.testing.assert_allclose(m.p_diagonal(), m.P.diagonal(), rtol=0, atol=0)
+    assert m.has_quadratic_objective and not m.is_separable  # the 0.2 pair is off the diagonal
+    for x in np.random.default_rng(3).uniform(-3, 4, size=(5, m.n_variables)):
+        assert m.objective_value(x) == pytest.approx(0.5 * x @ (m.P @ x) + m.q @ x + m.constant, rel=1e-13, abs=1e-13)
+    only_zero = type(m)()
+    y = only_zero.add_variables("y", (2,))
+    only_zero.add_quadratic(y, y, [1.0, 0.0])
+    only_zero.add_quadratic(y[:1], y[:1], -1.0)  # sums to zero: stored, but no quadratic objective
+    assert only_zero.P.nnz == 2 and not only_zero.has_quadratic_objective and only_zero.is_separable
+
+
+@pytest.mark.solver
+def test_a_cplex_solve_imports_no_scipy(tmp_path: Path) -> None:
+    """cplex reads the rows as arrays: its whole solve, verified and written, never imports scipy (0.1-0.15 s)."""
+    import importlib.util
+    import re
+
+    if importlib.util.find_spec("cplex") is None:
+        pytest.skip("cplex is not installed (pip install \"modcore[cplex]\")")
+    fig2 = (Path(__file__).resolve().parents[1] / "examples" / "scenes" / "fig2.toml").read_text()
+    scene = tmp_path / "fig2_t8.toml"  # small enough for the Community Edition
+    scene.write_text(re.sub(r"(?m)^horizon\s*=\s*\d+", "horizon = 8", fig2, count=1))
+    out = tmp_path / "result.json"
+    code = ("import contextlib, io, modcore.cli\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    code = modcore.cli.main(['solve', {str(scene)!r}, '--backend', 'cplex', '--encoding', 'bigm',"
+            f" '--time-limit', '20', '--json', {str(out)!r}, '--quiet'])\n"
+            "assert code == 0, code\n")
+    assert [m for m in _fresh(code) if m.startswith("scipy")] == []
+    result = json.loads(out.read_text())
+    assert result["status"] == "optimal" and result["verification"]["ok"] is True

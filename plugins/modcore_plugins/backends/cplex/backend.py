@@ -187,7 +187,7 @@ class CplexBackend(Backend):
         problem.variables.add(**columns)
 
     def _add_rows(self, problem: Any, model: MIQPModel) -> None:
-        a = model.A.tocsr()
+        a = _Rows(*model.row_arrays())  # A's CSR arrays, without scipy
         lower, upper = model.row_lower, model.row_upper
         indicator = model.row_indicator
         plain = [r for r in range(model.n_rows) if indicator[r] < 0 and not _free(lower[r], upper[r])]
@@ -224,7 +224,7 @@ class CplexBackend(Backend):
         import cplex
 
         if model.has_quadratic_objective and model.is_separable:
-            problem.objective.set_quadratic(model.P.diagonal().tolist())  # a list of floats: the diagonal
+            problem.objective.set_quadratic(model.p_diagonal().tolist())  # a list of floats: the diagonal
         elif model.has_quadratic_objective:
             p = ((model.P + model.P.T) * 0.5).tocsc()
             p.eliminate_zeros()
@@ -340,6 +340,13 @@ def installed_size_limit() -> int | None:
 
 
 # ---- rows ---------------------------------------------------------------------------------
+class _Rows:
+    """The row matrix as CSR arrays (``MIQPModel.row_arrays``): all that :func:`_row` reads."""
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray) -> None:
+        self.indptr, self.indices, self.data = indptr, indices, data
+
+
 def _row(a: Any, r: int) -> list[list]:
     begin, end = a.indptr[r], a.indptr[r + 1]
     return [a.indices[begin:end].tolist(), a.data[begin:end].tolist()]

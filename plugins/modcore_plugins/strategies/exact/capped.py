@@ -138,7 +138,7 @@ class CappedExact(SlicingStrategy):
         if self.options["incumbent_encoding"]:
             return str(self.options["incumbent_encoding"])
         configured = getattr(getattr(solver, "encoding", None), "name", None)
-        if configured == "bigm" and self.registry is not None and "bigm-tight" in self.registry.names("encoding"):
+        if configured == "bigm" and self.registry is not None and self.registry.find("encoding", "bigm-tight") is not None:
             return "bigm-tight"
         return None
 

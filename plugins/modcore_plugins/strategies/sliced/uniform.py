@@ -69,7 +69,7 @@ class UniformSlicing(SlicingStrategy):
         capabilities = getattr(getattr(solver, "backend", None), "capabilities", None)
         if capabilities is None or not (capabilities.warm_start and capabilities.exact):
             return False
-        if "capped" not in self.registry.names("slicing"):
+        if self.registry.find("slicing", "capped") is None:  # a lookup: a lazy registry loads capped alone
             return False
         return choice == "always" or len(scene.obstacles) * (scene.horizon - 1) >= self.options["first_plan_size"]
 
