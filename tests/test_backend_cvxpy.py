@@ -171,3 +171,18 @@ def test_a_limit_spent_before_scip_starts_is_no_solution_saying_so() -> None:
     result = backend().solve(model, SolveOptions(time_limit=1e-4))
     assert result.status is Status.NO_SOLUTION and result.x is None
     assert "did not start" in result.message and "time limit" in result.message, result.message
+
+
+def test_a_large_block_is_split_into_cones_scip_can_check() -> None:
+    """SCIP's curvature check is a dense eigen-decomposition per cone (ROBOT-74's 10,878 squares: 284 s)."""
+    from types import SimpleNamespace
+
+    from modcore_plugins.backends.cvxpy import CONE_TERMS, _square_groups
+
+    weights = np.ones(700)
+    weights[:5] = 0.0
+    model = SimpleNamespace(n_variables=700, blocks={"small": np.arange(0, 40), "large": np.arange(40, 650)})
+    groups = _square_groups(model, weights, "blocks")
+    assert max(g.size for g in groups) <= CONE_TERMS and [g.size for g in groups][:1] == [35]
+    assert np.array_equal(np.sort(np.concatenate(groups)), np.arange(5, 700))  # every square once
+    assert len(groups) == 1 + 3 + 1  # 35; 610 in three; the 50 outside every block

@@ -798,8 +798,22 @@ def _bounds(lower: np.ndarray, upper: np.ndarray) -> list[np.ndarray] | None:
     return [np.asarray(lower, float), np.asarray(upper, float)]
 
 
+CONE_TERMS = 256
+"""At most this many squares in one sum of squares (one cone) of the ``blocks`` form; a larger block is split.
+
+SCIP checks the curvature of each nonlinear row when it starts solving
+(``consInitsolNonlinear``: a dense eigenvalue decomposition of the row's
+quadratic, cubic in its terms, not interrupted by the time limit or a
+signal).  ROBOT-74's obstacle block is one cone of 10,878 squares: with 20 s,
+SCIP reached that stage and sat in LAPACK's ``dsyev`` for 284 s (gdb
+backtrace); one row of 4,000 squares took 42 s, of 1,500 2.2 s.  Cones of
+at most 256 squares cost ROBOT-74 about 0.4 s in all; the blocks of the
+conformance references (at most 132 squares) are unchanged."""
+
+
 def _square_groups(model: MIQPModel, weights: np.ndarray, mode: str) -> list[np.ndarray]:
-    """Indices of the squared terms, grouped: one group per model block (``blocks``), else one group of all.
+    """Indices of the squared terms, grouped: one group per model block (``blocks``) of at most
+    :data:`CONE_TERMS`, else one group of all.
 
     ``separable`` and ``sum_squares`` take the one group; they differ in how the caller writes it
     (one square per term, or one sum of squares).
@@ -812,10 +826,10 @@ def _square_groups(model: MIQPModel, weights: np.ndarray, mode: str) -> list[np.
     for index in model.blocks.values():
         members = np.intersect1d(np.asarray(index).reshape(-1), used)
         if members.size:
-            groups.append(members)
+            groups.extend(np.array_split(members, -(-members.size // CONE_TERMS)))
             taken[members] = True
     rest = used[~taken[used]]
-    return groups + ([rest] if rest.size else [])
+    return groups + (np.array_split(rest, -(-rest.size // CONE_TERMS)) if rest.size else [])
 
 
 @hookimpl
