@@ -34,6 +34,7 @@ def _make(name, aliases=()):
 
 
 CLASSES = [_make(name, aliases) for name, aliases in {backends!r}]
+globals().update({{cls.__name__: cls for cls in CLASSES}})  # importable by name (pickle)
 
 
 @hookimpl
@@ -197,3 +198,15 @@ def test_the_default_registry_is_lazy_and_lists_what_an_eager_one_does() -> None
         assert [(b.name, b.reason) for b in registry.broken] == [(b.name, b.reason) for b in eager.broken]
     finally:
         default_registry(refresh=True)
+
+
+def test_a_lazy_registry_pickles_with_everything_loaded(fake: FakePlugins) -> None:
+    import pickle
+
+    fake.add("alpha", "alpha")
+    fake.add("beta", "beta")
+    registry = build_registry(lazy=True)
+    registry.get("backend", "alpha")
+    copy = pickle.loads(pickle.dumps(registry))
+    assert copy.fully_loaded and copy.names("backend") == ["alpha", "beta"]
+    assert copy.get("backend", "beta") is registry.get("backend", "beta")

@@ -128,6 +128,17 @@ class PluginRegistry:
         self._lock = threading.RLock()
         self._loading = False
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What pickling keeps: every entry (all loaded first), not the loader or the lock."""
+        self.load_all()
+        state = dict(self.__dict__)
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.RLock()
+
     def __repr__(self) -> str:
         counts = ", ".join(f"{kind}: {len(self._entries[kind])}" for kind in KINDS)
         return f"PluginRegistry({counts}, broken: {len(self._broken)}, fully loaded: {self.fully_loaded})"
