@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -186,3 +188,19 @@ def test_a_large_block_is_split_into_cones_scip_can_check() -> None:
     assert max(g.size for g in groups) <= CONE_TERMS and [g.size for g in groups][:1] == [35]
     assert np.array_equal(np.sort(np.concatenate(groups)), np.arange(5, 700))  # every square once
     assert len(groups) == 1 + 3 + 1  # 35; 610 in three; the 50 outside every block
+
+
+def test_a_signal_before_scip_starts_stops_the_solve_there() -> None:
+    """SCIP would not see a SIGINT that came while cvxpy compiled (it would run its whole limit): it never starts."""
+    from modcore import interrupt
+
+    model = Planner(SolveConfig()).build(scene()).model
+    with interrupt.handle_signals():
+        interrupt.request()
+        began = time.perf_counter()
+        result = backend().solve(model, SolveOptions(time_limit=LIMIT))
+        seconds = time.perf_counter() - began
+    interrupt.reset()
+    assert result.status is Status.NO_SOLUTION and result.x is None
+    assert "stopped by SIGINT" in result.message and "did not start" in result.message, result.message
+    assert seconds < 5

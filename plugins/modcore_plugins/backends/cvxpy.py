@@ -359,6 +359,10 @@ class CvxpyBackend(Backend):
                 with interrupt.native_sigint(silence_stdout=not options.verbose, seconds=options.time_limit) \
                         if solver == "SCIP" else contextlib.nullcontext():
                     self._compile_and_solve(model, problem, options, ipopt_file, start, deadline, seen)
+        except StoppedBeforeSolver as stop:
+            return BackendResult(Status.NO_SOLUTION, wall_seconds=time.perf_counter() - start,
+                                 message=f"cvxpy/{solver}: {stop} (no solution)",
+                                 details={"cvxpy_status": None, "solver_status": None, **_phase_seconds(seen)})
         except OutOfTime as late:
             return BackendResult(Status.NO_SOLUTION, wall_seconds=time.perf_counter() - start,
                                  message=f"cvxpy/{solver}: {late} (time limit reached without a solution)",
@@ -408,6 +412,9 @@ class CvxpyBackend(Backend):
             cplex_with_statistics() if solver == "CPLEX" else solver)
         data, chain, inverse = problem.get_problem_data(target)
         seen["compile_seconds"] = time.perf_counter() - start
+        if _stop_requested():
+            raise StoppedBeforeSolver(f"stopped by {interrupt.signal_name()} during cvxpy's compile; "
+                                      f"{solver} did not start")
         if solver == "CPLEX" and (limit := self._cplex_limit()) is not None:
             refusal = _cplex_size_refusal(model, limit, data)
             if refusal is not None:
@@ -570,6 +577,15 @@ class OutOfTime(Exception):
     """The time limit ran out before the solver started (cvxpy's compile or SCIP's model took it); says which."""
 
 
+class StoppedBeforeSolver(Exception):
+    """SIGINT or SIGTERM came (:mod:`modcore.interrupt`) while cvxpy compiled or SCIP's model was built."""
+
+
+def _stop_requested() -> bool:
+    """A signal asked the running command to stop: a solver not yet started must not start (it would run its limit)."""
+    return interrupt.handling() and interrupt.requested()
+
+
 DEADLINE_CHECK_ROWS = 2000
 """SCIP's model is built against the deadline: the clock is read once per this many rows or variables."""
 
@@ -620,6 +636,8 @@ def _fast_scip_class() -> type:
             return "MODCORE_SCIP"
 
         def _check_clock(self, what: str) -> None:
+            if _stop_requested():
+                raise StoppedBeforeSolver(f"stopped by {interrupt.signal_name()} while {what}; SCIP did not start")
             if self.deadline is not None and time.perf_counter() >= self.deadline:
                 raise OutOfTime(f"the limit ran out while {what} (cvxpy's import and compile took "
                                 f"{self.seen.get('compile_seconds', 0.0):.2f} s); SCIP did not start")
@@ -701,8 +719,8 @@ def _fast_scip_class() -> type:
 
         def _solve(self, model: Any, variables: list, constraints: list, data: dict[str, Any],
                    dims: dict[str, Any]) -> dict[str, Any]:
+            self._check_clock("SCIP's model was built")
             if self.deadline is not None:
-                self._check_clock("SCIP's model was built")
                 with contextlib.suppress(Exception):
                     left = self.deadline - time.perf_counter()
                     model.setParam("limits/time", max(0.01, min(left, float(model.getParam("limits/time")))))
