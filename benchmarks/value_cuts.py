@@ -11,11 +11,19 @@ a run whose sub-solves came from the disk cache) and the whole time
 known`` with best known the lowest verified objective of the run or the
 value given in ``BEST_KNOWN`` (benchmarks/ENCODINGS.md), whichever is lower.
 
-Sub-solve bounds are cached on disk in a fresh folder for the run
-(``MODCORE_CACHE_DIR``), so the second value-cuts configuration of a scene
-reuses the first's sub-solves; its ``total s`` still counts them.
+Every run starts with an empty sub-solve cache (a fresh ``MODCORE_CACHE_DIR``):
+its ``total s`` is the whole process, sub-solves solved in it.  With
+``--shared-cache`` the runs of one scene share one folder (the second
+value-cuts configuration reuses the first's sub-solves; its ``total s`` still
+counts their recorded seconds).  ``--repeats N`` runs the whole matrix N
+times, interleaved (repeat, scene, configuration), and reports per cell the
+median total seconds, the statuses and, where neither this configuration nor
+``bigm`` proved, the share of ``bigm``'s gap it closed:
+``1 - (best - bound) / (best - bound_bigm)`` on the median final bounds.
 
     python benchmarks/value_cuts.py --time-limit 60 --sub-time-limit 5 --json vc.json --markdown vc.md
+    python benchmarks/value_cuts.py --scenes ref:corridor_small,ref:mixed_sizes,ref:fig2_small \
+        --configs bigm,bigm+nlp-off,value-cuts+nlp-off --repeats 3 --time-limit 60
     python benchmarks/value_cuts.py --scenes corridor_oneway --configs bigm,value-cuts --time-limit 30
     python benchmarks/value_cuts.py --table-from vc.json
 """
@@ -60,14 +68,20 @@ def config_toml(config: Mapping[str, Any]) -> str:
 SCENES = {
     "corridor": "examples/scenes/corridor.toml",
     "corridor_oneway": "examples/scenes/corridor_oneway.toml",
+    "grid9": "benchmarks/scenes/grid9.toml",
     "grid16": "benchmarks/scenes/grid16.toml",
     "grid25": "benchmarks/scenes/grid25.toml",
     "random20": "benchmarks/scenes/random20.toml",
     "fig2": "examples/scenes/fig2.toml",
 }
 """Scene files by name; ``ref:NAME`` is the conformance reference NAME (modcore.testing.references), written out."""
-BEST_KNOWN = {"corridor": 8.428143, "grid16": 19.34594, "grid25": 19.612, "random20": 16.54352, "fig2": 127.5578}
-"""Best objectives in benchmarks/ENCODINGS.md (120 s and 600 s runs); the corridor's is not proven."""
+BEST_KNOWN = {"corridor": 8.428143, "corridor_oneway": 9.293527, "grid9": 19.4252, "grid16": 19.34594, "grid25": 19.612, "random20": 16.54352, "fig2": 127.5578}
+"""Best objectives in benchmarks/ENCODINGS.md (120 s and 600 s runs; the one-way corridor's: run 3's
+``capped+bigm-tight`` incumbent); the corridors' are not proven."""
+
+SCIP_PARAMETERS = {"heuristics/mpec/freq": -1, "separating/aggregation/freq": -1, "presolving/maxrestarts": 0}
+"""``+scip-params``: the main solve without the mpec heuristic, the aggregation separator and restarts (SCIP
+statistics of ``mixed_sizes``, loaded machine: mpec 1.7-11.6 s, aggregation 1.2-2.8 s, 2 restarts at the root)."""
 
 COMMON: dict[str, Any] = {"backend": "scip", "slicing": "uniform", "slices": 1, "threads": 1}
 CONFIGS: dict[str, dict[str, Any]] = {
@@ -80,7 +94,21 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "capped+bigm-tight": {"encoding": "bigm-tight", "slicing": "capped", "slices": 2},
     "capped+value-cuts": {"encoding": "value-cuts", "encoding_options": {"presolve": True}, "slicing": "capped",
                           "slices": 2},
+    "bigm+nlp-off": {"encoding": "bigm", "backend_options": {"parameters": {"heuristics/mpec/freq": -1}}},
+    "value-cuts+nlp-off": {"encoding": "value-cuts", "encoding_options": {},
+                           "backend_options": {"parameters": {"heuristics/mpec/freq": -1}}},
+    "value-cuts1+nlp-off": {"encoding": "value-cuts", "encoding_options": {"share_steps": [1]},
+                            "backend_options": {"parameters": {"heuristics/mpec/freq": -1}}},
+    "value-cuts-all+nlp-off": {"encoding": "value-cuts", "encoding_options": {"skip_implied": False},
+                               "backend_options": {"parameters": {"heuristics/mpec/freq": -1}}},
+    "bigm+scip-params": {"encoding": "bigm", "backend_options": {"parameters": dict(SCIP_PARAMETERS)}},
+    "value-cuts+scip-params": {"encoding": "value-cuts", "encoding_options": {"skip_implied": False},
+                               "backend_options": {"parameters": dict(SCIP_PARAMETERS)}},
+    "capped+value-cuts+nlp-off": {"encoding": "value-cuts", "encoding_options": {}, "slicing": "capped",
+                                  "slices": 2, "backend_options": {"parameters": {"heuristics/mpec/freq": -1}}},
 }
+"""``+nlp-off``: SCIP's ``mpec`` heuristic off in the main solve (it took 1.7-11.6 s of 8-16 s on
+``mixed_sizes``, loaded machine, SCIP statistics); the sub-solves have their own settings."""
 REFERENCE = "bigm"
 
 
@@ -122,7 +150,8 @@ def run_once(scene: Path, config: Mapping[str, Any], time_limit: float, cache: P
         "status": data.get("status"), "objective": data.get("objective"), "best_bound": data.get("best_bound"),
         "gap": data.get("mip_gap"), "root_bound": ((data.get("extra") or {}).get("anytime") or {}).get("root_bound"),
         "decomposition_bound": encoding.get("decomposition_bound"), "value_cuts": encoding.get("value_cuts"),
-        "groups": encoding.get("groups"), "presolve": encoding.get("presolve"),
+        "groups": encoding.get("groups"), "presolve": encoding.get("presolve"), "skipped": encoding.get("skipped"),
+        "nodes": (data.get("extra") or {}).get("nodes"),
         "sub_seconds": round(sub_seconds, 2), "wall": wall,
         "total": round(wall + (build if not cached else build + sub_seconds), 2),
         "binaries": (data.get("model") or {}).get("binaries"), "rows": (data.get("model") or {}).get("rows"),
@@ -148,10 +177,30 @@ def _num(value: Any, digits: int = 5) -> str:
     return "" if value is None else f"{float(value):.{digits}g}"
 
 
+def median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run of median total seconds (the upper median of an even count), with every repeat's totals and statuses."""
+    ordered = sorted(runs, key=lambda r: float(r.get("total") or r.get("process_seconds") or 0.0))
+    run = dict(ordered[len(ordered) // 2])
+    run["totals"] = [r.get("total") for r in runs]
+    run["statuses"] = [r.get("status") for r in runs]
+    bounds = sorted(float(r["best_bound"]) for r in runs if r.get("best_bound") is not None)
+    if bounds:
+        run["median_bound"] = bounds[len(bounds) // 2]
+    return run
+
+
+def gap_closed(best: float | None, bound: float | None, reference_bound: float | None) -> float | None:
+    """The share of the reference's gap to ``best`` that ``bound`` closes: ``1 - (best - bound) / (best - ref)``."""
+    if best is None or bound is None or reference_bound is None or best - reference_bound <= 0:
+        return None
+    return 1.0 - (best - bound) / (best - reference_bound)
+
+
 def markdown(data: Mapping[str, Any]) -> str:
     """The table: per scene and configuration, status, J, bounds, root / best known, times, vs bigm."""
-    lines = ["| scene | config | status | J | root bd | decomp. bd | root / best | final bd | total s | sub s | vs bigm |",
-             "|---|---|---|--:|--:|--:|--:|--:|--:|--:|--:|"]
+    lines = ["| scene | config | status | J | root bd | decomp. bd | root / best | final bd | total s | sub s | vs bigm "
+             "| bigm gap closed |",
+             "|---|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|"]
     known = {**BEST_KNOWN, **data.get("best_known", {})}
     for scene, runs in data["runs"].items():
         objectives = [r["objective"] for r in runs.values() if r.get("objective") is not None and r.get("verified")]
@@ -159,19 +208,35 @@ def markdown(data: Mapping[str, Any]) -> str:
         ref = runs.get(REFERENCE, {})
         for name, run in runs.items():
             ratio = "" if best is None or run.get("root_bound") is None else f"{run['root_bound'] / best:.3f}"
-            versus = ""
-            if name != REFERENCE and run.get("status") == "optimal":
-                if ref.get("status") == "optimal":
+            versus, closed = "", ""
+            proved = all(s == "optimal" for s in run.get("statuses") or [run.get("status")])
+            ref_proved = all(s == "optimal" for s in ref.get("statuses") or [ref.get("status")])
+            if name != REFERENCE and proved:
+                if ref_proved:
                     versus = f"{ref['total'] / max(run['total'], 1e-9):.2f}x"
                 elif ref.get("total"):
                     versus = f">= {ref['total'] / max(run['total'], 1e-9):.2f}x"
-            lines.append(f"| {scene} | {name} | {run.get('status')} | {_num(run.get('objective'), 7)} | "
+            if name != REFERENCE and not ref_proved:
+                share = gap_closed(best, run.get("median_bound", run.get("best_bound")),
+                                   ref.get("median_bound", ref.get("best_bound")))
+                closed = "" if share is None else f"{100 * share:.0f} %"
+            status = run.get("status") if not run.get("statuses") else "/".join(
+                sorted(set(str(s) for s in run["statuses"])))
+            total = _num(run.get("total"), 4)
+            if run.get("totals") and len(run["totals"]) > 1:
+                total += " (" + ", ".join(_num(t, 3) for t in run["totals"]) + ")"
+            lines.append(f"| {scene} | {name} | {status} | {_num(run.get('objective'), 7)} | "
                          f"{_num(run.get('root_bound'))} | {_num(run.get('decomposition_bound'))} | {ratio} | "
-                         f"{_num(run.get('best_bound'))} | "
-                         f"{_num(run.get('total'), 4)} | {_num(run.get('sub_seconds'), 3)} | {versus} |")
+                         f"{_num(run.get('median_bound', run.get('best_bound')))} | "
+                         f"{total} | {_num(run.get('sub_seconds'), 3)} | {versus} | {closed} |")
     lines.append("")
+    repeats = data.get("repeats", 1)
     lines.append(f"best known: the lowest verified J of the run or {known} (ENCODINGS.md, references); time limit "
-                 f"{data['time_limit']} s, sub-solves {data['sub_time_limit']} s each")
+                 f"{data['time_limit']} s, sub-solves {data['sub_time_limit']} s each; "
+                 + (f"medians of {repeats} interleaved repeats (each repeat's total in brackets), "
+                    if repeats > 1 else "")
+                 + ("sub-solves cached across the runs of a scene" if data.get("shared_cache")
+                    else "every run with an empty sub-solve cache"))
     return "\n".join(lines) + "\n"
 
 
@@ -181,6 +246,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--configs", default="bigm,presolve,value-cuts,value-cuts+presolve")
     parser.add_argument("--time-limit", type=float, default=60.0)
     parser.add_argument("--sub-time-limit", type=float, default=5.0)
+    parser.add_argument("--repeats", type=int, default=1, help="run the matrix this many times; medians")
+    parser.add_argument("--shared-cache", action="store_true",
+                        help="the runs of a scene share one sub-solve cache (default: every run starts empty)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--markdown", type=Path)
     parser.add_argument("--table-from", type=Path)
@@ -196,19 +264,27 @@ def main(argv: list[str] | None = None) -> int:
     for name in configs:
         if name not in CONFIGS:
             parser.error(f"--configs: unknown configuration {name!r}; known: {', '.join(CONFIGS)}")
-    data: dict[str, Any] = {"time_limit": args.time_limit, "sub_time_limit": args.sub_time_limit, "runs": {}}
-    with tempfile.TemporaryDirectory() as cache:
-        for scene in scenes:
-            data["runs"][scene] = {}
-            path = scene_path(scene, Path(cache))
-            for name in configs:
-                run = run_once(path, settings(name, args.sub_time_limit), args.time_limit, Path(cache))
-                data["runs"][scene][name] = run
-                data["best_known"] = {k: v for k, v in BEST_KNOWN.items() if v is not None}
-                print(f"{scene} {name}: {run.get('status')} J={run.get('objective')} root={run.get('root_bound')} "
-                      f"total={run.get('total')} sub={run.get('sub_seconds')}", file=sys.stderr, flush=True)
-                if args.json:
-                    args.json.write_text(json.dumps(data, indent=1), encoding="utf-8")
+    if args.repeats < 1:
+        parser.error(f"--repeats: must be >= 1, got {args.repeats}")
+    data: dict[str, Any] = {"time_limit": args.time_limit, "sub_time_limit": args.sub_time_limit,
+                            "repeats": args.repeats, "shared_cache": args.shared_cache, "runs": {}, "all_runs": {}}
+    with tempfile.TemporaryDirectory() as folder:
+        paths = {scene: scene_path(scene, Path(folder)) for scene in scenes}
+        for repeat in range(args.repeats):
+            for scene in scenes:
+                shared = Path(folder) / f"cache-{scene.replace(':', '_')}"
+                for name in configs:
+                    cache = shared if args.shared_cache else Path(tempfile.mkdtemp(dir=folder, prefix="cache-"))
+                    run = run_once(paths[scene], settings(name, args.sub_time_limit), args.time_limit, cache)
+                    runs = data["all_runs"].setdefault(scene, {}).setdefault(name, [])
+                    runs.append(run)
+                    data["runs"].setdefault(scene, {})[name] = median_run(runs)
+                    data["best_known"] = {k: v for k, v in BEST_KNOWN.items() if v is not None}
+                    print(f"[{repeat + 1}/{args.repeats}] {scene} {name}: {run.get('status')} J={run.get('objective')} "
+                          f"root={run.get('root_bound')} bound={run.get('best_bound')} total={run.get('total')} "
+                          f"sub={run.get('sub_seconds')}", file=sys.stderr, flush=True)
+                    if args.json:
+                        args.json.write_text(json.dumps(data, indent=1), encoding="utf-8")
     table = markdown(data)
     if args.markdown:
         args.markdown.write_text(table, encoding="utf-8")

@@ -68,6 +68,7 @@ __all__ = [
     "SubBound",
     "BoundCache",
     "free_path_meets",
+    "path_meets",
     "relevant_obstacles",
     "blocking_clusters",
     "value_cut_groups",
@@ -104,13 +105,19 @@ class SubProblem:
 
 @dataclass(frozen=True)
 class SubBound:
-    """What a sub-solve proved: its dual ``bound`` (None: nothing proven), status, incumbent and seconds."""
+    """What a sub-solve proved: its dual ``bound`` (None: nothing proven), status, incumbent and seconds.
+
+    ``robot_path`` is the incumbent's robot positions ``(T, 2)`` when the
+    solve in this process found one (not kept in the disk cache); it only
+    decides which later sub-solves to skip, never a row's value.
+    """
 
     bound: float | None
     status: str
     objective: float | None
     seconds: float
     cached: bool = False
+    robot_path: tuple[tuple[float, float], ...] | None = None
 
 
 def cache_directory() -> Path:
@@ -179,6 +186,17 @@ def free_path_meets(context: CollisionContext) -> np.ndarray:
     path = path_bound(costs.robot_start, costs.goal, costs.path_weight, costs.goal_weight, T, steps)
     gap = np.abs(path.centre[None, :, :] - costs.obstacle_start[:, None, :]).max(axis=2)  # (n, T-1)
     return np.asarray((gap < context.separation[:, None]).any(axis=1))
+
+
+def path_meets(scene: Scene, path: Sequence[Sequence[float]], members: Iterable[int]) -> bool:
+    """Whether the robot ``path`` ``(T, 2)`` comes inside the separation square of any of ``members`` at rest."""
+    points = np.asarray(path, float)
+    for i in members:
+        obstacle = scene.obstacles[i]
+        gap = np.abs(points - np.asarray(obstacle.position, float)[None, :]).max(axis=1)
+        if (gap < scene.separation(obstacle)).any():
+            return True
+    return False
 
 
 def relevant_obstacles(context: CollisionContext, model: MIQPModel | None = None) -> np.ndarray:
@@ -281,7 +299,11 @@ def solve_sub_problem(task: SubProblem, registry: Any = None) -> SubBound:
     bound = result.best_bound
     usable = status in ("optimal", "feasible", "time_limit", "no_solution")
     kept = float(bound) if usable and bound is not None and np.isfinite(bound) else None
-    return SubBound(kept, status, result.objective, time.perf_counter() - start)
+    path = None
+    if result.robot is not None:
+        columns = list(planner.robot_dynamics(task.scene).position_indices)
+        path = tuple((float(x), float(y)) for x, y in np.asarray(result.robot, float)[:, columns])
+    return SubBound(kept, status, result.objective, time.perf_counter() - start, robot_path=path)
 
 
 def _solve_in_pool(task: SubProblem) -> SubBound:

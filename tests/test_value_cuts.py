@@ -105,6 +105,64 @@ def test_bad_shares_are_refused_naming_the_option() -> None:
         ValueCutsEncoding(shares=[0.5, 1.5])
     with pytest.raises(ConfigError, match="option 'base' cannot be 'value-cuts'"):
         ValueCutsEncoding(base="value-cuts")
+    with pytest.raises(ConfigError, match="option 'share_steps' must hold integers >= 1, got 0"):
+        ValueCutsEncoding(share_steps=[1, 0])
+    assert ValueCutsEncoding(share_steps=[1]).shares(3) == [pytest.approx(1 / 3)]
+    assert ValueCutsEncoding().shares(3) == [pytest.approx(1 / 3), pytest.approx(2 / 3)]
+
+
+def test_a_group_that_moved_nothing_at_its_first_share_is_not_solved_at_the_others(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Skipped: the shares after the first of a group whose sub-solve stayed at the robot's floor ``w F``."""
+    import modcore_plugins.encodings.value_cuts as plugin
+    from modcore.cost_bounds import free_path_cost
+
+    scene = reference_problem("corridor_small").scene
+    floor = free_path_cost(scene)
+    at_floor = {0: True, 1: False, 2: True}  # obstacle 0 and 2 moved nothing at w = 1/3 (as if), 1 did
+    solved: list[tuple[tuple[int, ...], float]] = []
+
+    def fake(tasks, workers=1, cache=None, registry=None, solve=None):  # type: ignore[no-untyped-def]
+        out = []
+        for t in tasks:
+            solved.append((t.members, t.share))
+            cost = t.share * floor * (1.0 if at_floor[t.members[0]] else 1.5)
+            out.append(SubBound(cost, "optimal", cost, 0.0))
+        return out
+
+    monkeypatch.setattr(plugin, "solve_bounds", fake)
+    encoding = ValueCutsEncoding(shares=CORRIDOR_SHARES)
+    tasks = [SubProblem((i,), w, scene, {}) for i in range(3) for w in CORRIDOR_SHARES]
+    bounds, skipped = encoding.solve_tasks(tasks, scene, skip_implied=True)
+    assert [(t.members, t.share) for t in skipped] == [((0,), CORRIDOR_SHARES[1]), ((2,), CORRIDOR_SHARES[1])]
+    assert [b is None for b in bounds] == [False, True, False, False, False, True]
+    assert solved[:3] == [((0,), CORRIDOR_SHARES[0]), ((1,), CORRIDOR_SHARES[0]), ((2,), CORRIDOR_SHARES[0])]
+    solved.clear()
+    bounds, skipped = encoding.solve_tasks(tasks, scene, skip_implied=False)
+    assert skipped == [] and len(solved) == 6 and all(b is not None for b in bounds)
+
+
+
+def test_a_group_the_fixed_only_path_does_not_meet_is_not_solved(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The fixed obstacles' sub-problem goes first; a group its robot path stays clear of is skipped at every share."""
+    import modcore_plugins.encodings.value_cuts as plugin
+
+    scene = reference_problem("fig2_small").scene  # A, B above F, C below; F fixed
+    names = scene.obstacle_names
+    below = tuple((x, -0.75) for x in np.linspace(0.0, 5.0, scene.horizon))  # under F, through C's square
+    solved: list[tuple[tuple[int, ...], float]] = []
+
+    def fake(tasks, workers=1, cache=None, registry=None, solve=None):  # type: ignore[no-untyped-def]
+        solved.extend((t.members, t.share) for t in tasks)
+        return [SubBound(1.0, "optimal", 2.0, 0.0, robot_path=None if t.members else below) for t in tasks]
+
+    monkeypatch.setattr(plugin, "solve_bounds", fake)
+    a, b, c = (names.index(n) for n in "ABC")
+    tasks = [SubProblem((), 1.0, scene, {})] + [SubProblem(g, w, scene, {}) for g in ((a,), (b,), (c,), (a, b, c))
+                                                 for w in CORRIDOR_SHARES]
+    bounds, skipped = ValueCutsEncoding().solve_tasks(tasks, scene, skip_implied=True)
+    assert sorted({t.members for t in skipped}) == [(a,), (b,)]  # the path below F meets only C
+    assert solved[0] == ((), 1.0) and {m for m, _ in solved[1:]} == {(c,), (a, b, c)}
+    assert sum(b is not None for b in bounds) == 5
 
 
 @pytest.mark.solver

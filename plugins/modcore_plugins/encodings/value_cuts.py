@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 
+from modcore.cost_bounds import free_path_cost
 from modcore.encoding import CollisionContext, CollisionEncoding, EncodingReport
 from modcore.errors import ConfigError, PluginError
 from modcore.model import MIQPModel
@@ -40,7 +41,8 @@ from modcore.options import Option
 from modcore.plugin import hookimpl
 from modcore.scene import Scene
 from modcore.presolve import add_presolve_rows, side_binaries_from_rows
-from modcore.value_cuts import BoundCache, SubBound, SubProblem, add_value_cut_rows, solve_bounds, sub_scene, value_cut_groups
+from modcore.value_cuts import (BoundCache, SubBound, SubProblem, add_value_cut_rows, path_meets, solve_bounds, sub_scene,
+                                value_cut_groups)
 
 
 SUB_SCIP_PARAMETERS = {"heuristics/subnlp/freq": -1, "heuristics/mpec/freq": -1, "heuristics/nlpdiving/freq": -1,
@@ -65,8 +67,12 @@ class ValueCutsEncoding(CollisionEncoding):
         "obstacle_model": Option(str, "obstacle", help="the obstacle model of the sub-problems: the solve's own "
                                                        "(the Planner's obstacle_model)"),
         "sub_time_limit": Option(float, 5.0, above=0.0, help="seconds per sub-problem (its bound is used if it stops)"),
-        "shares": Option(list, [], help="robot-cost shares w in (0, 1] of every group; [] = 1/k and 2/k "
-                                        "(k groups; capped at 1)"),
+        "shares": Option(list, [], help="robot-cost shares w in (0, 1] of every group; [] = m/k for m in "
+                                        "share_steps (k single-obstacle groups; capped at 1)"),
+        "share_steps": Option(list, [1, 2], help="with shares = []: the multiples m of 1/k solved per group"),
+        "skip_implied": Option(bool, True, help="solve a group's first share first; when its sub-solve moved "
+                                                "nothing (cost at the robot's floor), skip its other shares: "
+                                                "their rows are implied"),
         "clusters": Option(bool, True, help="also cut clusters of obstacles that block together"),
         "max_cluster": Option(int, 3, low=2, help="most movable obstacles in one cluster sub-problem"),
         "cluster_margin": Option(float, 0.0, low=0.0, help="squares closer than this (m) also block together"),
@@ -102,6 +108,12 @@ class ValueCutsEncoding(CollisionEncoding):
             if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0 < share <= 1:
                 raise ConfigError(f"encoding 'value-cuts': option 'shares' must hold numbers in (0, 1], "
                                   f"got {share!r}")
+        for step in self.options["share_steps"]:
+            if isinstance(step, bool) or not isinstance(step, int) or step < 1:
+                raise ConfigError(f"encoding 'value-cuts': option 'share_steps' must hold integers >= 1, "
+                                  f"got {step!r}")
+        if not self.options["share_steps"]:
+            raise ConfigError("encoding 'value-cuts': option 'share_steps' must not be empty")
 
     def shares(self, groups: int) -> list[float]:
         """The robot-cost shares every group is solved at."""
@@ -109,7 +121,7 @@ class ValueCutsEncoding(CollisionEncoding):
         if given:
             return sorted(set(given))
         k = max(groups, 1)
-        return sorted({min(1.0, 1.0 / k), min(1.0, 2.0 / k)})
+        return sorted({min(1.0, float(m) / k) for m in self.options["share_steps"]})
 
     def sub_problem_scene(self, scene: Scene, group: tuple[int, ...], share: float, keep_fixed: bool) -> Scene:
         """The sub-problem of ``group`` at robot-cost share ``share`` (:func:`modcore.value_cuts.sub_scene`)."""
@@ -162,13 +174,12 @@ class ValueCutsEncoding(CollisionEncoding):
         tasks = [SubProblem(g, w, self.sub_problem_scene(context.scene, g, w, keep_fixed), config)
                  for g in groups for w in ((1.0,) if not g else shares) if g or keep_fixed]
         tasks = tasks[: int(self.options["max_subproblems"])]
-        bounds = solve_bounds(tasks, int(self.options["workers"]), BoundCache(str(self.options["cache"])),
-                              registry=self.registry)
+        bounds, skipped = self.solve_tasks(tasks, context.scene, bool(self.options["skip_implied"]))
         slack = float(self.options["slack"])
         rows, values = [], []
         for task, bound in zip(tasks, bounds):
-            proven = self.proven_value(bound)
-            if proven is None:
+            proven = None if bound is None else self.proven_value(bound)
+            if bound is None or proven is None:
                 continue
             value = (1.0 - slack) * proven
             values.append({"group": [context.scene.obstacles[i].name for i in task.members], "share": task.share,
@@ -183,8 +194,64 @@ class ValueCutsEncoding(CollisionEncoding):
             "shares": shares,
             "sub_seconds": round(time.perf_counter() - start, 3),
             "sub_bounds": values,
+            "skipped": [{"group": [context.scene.obstacles[i].name for i in t.members], "share": t.share}
+                        for t in skipped],
             "decomposition_bound": decomposition_bound(rows, float(np.float64(0.0))),
         }
+
+
+    def solve_tasks(self, tasks: list[SubProblem], scene: Scene,
+                    skip_implied: bool) -> tuple[list[SubBound | None], list[SubProblem]]:
+        """Every task's bound (None: skipped) and the skipped tasks.
+
+        With ``skip_implied``: the fixed obstacles' sub-problem ``()`` is
+        solved first, then each group's first share, then the rest.  A group
+        none of whose obstacles the ``()`` solution's robot path meets at rest
+        is skipped whole (that path, nothing pushed, is feasible for its
+        sub-problem at the ``()`` cost, so its rows add nothing to the ``()``
+        row).  A group whose first-share sub-solve found a point at the
+        robot's floor ``w F`` (``F``: the free path's cost, or the ``()``
+        bound, both lower bounds of ``alpha_r J_r`` in every sub-problem)
+        moved nothing; that point costs ``w' F`` at every other share ``w'``,
+        so those rows are implied by ``alpha_r J_r >= F`` and are skipped.
+        Skipping a row never cuts off a solution; it only saves its solve.
+        """
+        workers, cache = int(self.options["workers"]), BoundCache(str(self.options["cache"]))
+        if not skip_implied:
+            return list(solve_bounds(tasks, workers, cache, registry=self.registry)), []
+        out: list[SubBound | None] = [None] * len(tasks)
+
+        def solve(indices: list[int]) -> None:
+            for k, bound in zip(indices, solve_bounds([tasks[k] for k in indices], workers, cache,
+                                                      registry=self.registry)):
+                out[k] = bound
+
+        fixed = [k for k, task in enumerate(tasks) if not task.members]
+        solve(fixed)
+        floor = free_path_cost(scene)
+        clear: set[tuple[int, ...]] = set()
+        for k in fixed:
+            done = out[k]
+            if done is not None and done.bound is not None:  # a proven bound of alpha_r J_r with the fixed ones
+                floor = max(floor, float(done.bound))
+            if done is not None and done.robot_path is not None:
+                clear = {t.members for t in tasks if t.members and not path_meets(scene, done.robot_path, t.members)}
+        first: dict[tuple[int, ...], int] = {}
+        for k, task in enumerate(tasks):
+            if task.members and task.members not in clear:
+                first.setdefault(task.members, k)
+        solve(sorted(first.values()))
+        implied = clear | {m for m, k in first.items() if _at_floor(out[k], tasks[k].share, floor)}
+        solve([k for k, task in enumerate(tasks) if out[k] is None and task.members and task.members not in implied])
+        skipped = [tasks[k] for k in range(len(tasks)) if out[k] is None and tasks[k].members]
+        return out, skipped
+
+
+def _at_floor(bound: SubBound | None, share: float, floor: float, tolerance: float = 1e-4) -> bool:
+    """Whether a sub-solve found a point costing no more than ``share * floor`` (to ``tolerance``, relative)."""
+    if bound is None or bound.objective is None or not np.isfinite(bound.objective):
+        return False
+    return float(bound.objective) <= share * floor * (1.0 + tolerance) + 1e-12
 
 
 def decomposition_bound(rows: list[tuple[tuple[int, ...], float, float]], floor: float) -> float:
