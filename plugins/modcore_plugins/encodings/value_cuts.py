@@ -23,7 +23,8 @@ Rows are objective rows (:meth:`modcore.model.MIQPModel.add_objective_rows`):
 only a backend with ``Capabilities.cuts`` (SCIP) reads them.  The
 sub-solves run while the model is built (``details.sub_seconds``); with
 ``workers > 1`` in a process pool; each is cached per sub-scene content
-(``cache``).  ``presolve = true`` also adds :mod:`modcore.presolve`'s rows on
+(``cache``); with ``skip_implied`` (default) sub-solves whose rows would add nothing are left out
+(:meth:`ValueCutsEncoding.solve_tasks`).  ``presolve = true`` also adds :mod:`modcore.presolve`'s rows on
 the base's side binaries.
 """
 
