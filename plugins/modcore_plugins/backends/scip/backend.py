@@ -31,6 +31,7 @@ from modcore.progress import ProgressReporter
 from modcore.solver_support import ipopt_option_file, scip_verdict
 from .build_clock import UNLIMITED, BuildClock, BuildStopped
 from .events import BoundProgress, IncumbentTrace, InterruptCheck, RootBound
+from .profiles import PROFILES, profile_parameters
 
 
 def _bound(value: float) -> float | None:
@@ -52,7 +53,10 @@ class ScipBackend(Backend):
                                                                          "the core's limit is 1e9 s"),
     }
     option_spec = {
-        "parameters": Option(dict, {}, help="raw SCIP parameters, e.g. {'limits/nodes' = 1000}"),
+        "parameters": Option(dict, {}, help="raw SCIP parameters, e.g. {'limits/nodes' = 1000}; set after the "
+                                            "profile, so they override it"),
+        "profile": Option(str, "default", choices=tuple(PROFILES), help="a table of SCIP parameters: 'default' "
+                          "(SCIP's own), 'mod' (chosen by measurement on MOD models, profiles.MOD_PROFILE)"),
         "ipopt_workaround": Option(bool, True, help="pass 'mumps_pivot_order 0' to Ipopt (avoids a MUMPS heap "
                                                      "corruption seen here)"),
         "separable_objective": Option(bool, True, help="one epigraph variable per squared term (tighter "
@@ -177,6 +181,8 @@ class ScipBackend(Backend):
             scip.setParam("lp/threads", int(options.threads))
         if options.stop_at_objective is not None:
             scip.setParam("limits/primal", float(options.stop_at_objective))
+        for key, value in profile_parameters(self.options["profile"]).items():
+            scip.setParam(key, value)  # the profile first: the raw parameters below override it
         for key, value in dict(self.options["parameters"]).items():
             try:
                 scip.setParam(key, value)
