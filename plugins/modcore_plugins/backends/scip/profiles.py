@@ -18,7 +18,8 @@ MOD_PROFILE: Mapping[str, Any] = {
     # and the median gap smaller on all four scenes stopped at the limit (grid9 59 %, grid16 6 %, random20 10 %,
     # one-way corridor 1 % of default's gap closed), no proof or incumbent lost; the only factor of five that lost
     # nothing (separating/maxroundsroot = 5, aggressive presolve, pscost branching and presolving/maxrestarts = 0
-    # each ended grid9 with a worse median objective, and were left out)
+    # each ended grid9 with a worse median objective, and were left out); confirmed through profile = "mod" in a
+    # second run (scip_profile_runs/mod.md): proofs 2.77x and 1.57x faster, 7-91 % of default's gap closed
     "heuristics/subnlp/freq": -1,  # sub-NLP heuristic (Ipopt on the epigraph rows) off: see above
     "heuristics/mpec/freq": -1,  # MPEC heuristic (Ipopt again) off: measured together with subnlp, see above
 }
