@@ -88,3 +88,23 @@ def test_a_build_within_its_limit_solves_as_before(no_stop_request: None) -> Non
                         registry.get("encoding", "bigm")()).model
     outcome = ScipBackend().solve(model, SolveOptions(time_limit=20.0))
     assert outcome.status is Status.OPTIMAL and "build_stopped" not in outcome.details
+
+
+@pytest.mark.solver
+def test_a_build_stopped_with_a_feasible_warm_start_returns_the_start(no_stop_request: None) -> None:
+    from conftest import push_scene
+
+    registry = default_registry()
+    scene = push_scene()
+    model = build_model(scene, registry.get("dynamics", scene.robot.model)(), registry.get("dynamics", "obstacle")(),
+                        registry.get("encoding", "bigm")()).model
+    solved = ScipBackend().solve(model, SolveOptions(time_limit=20.0))
+    assert solved.status is Status.OPTIMAL and solved.x is not None
+    kept = ScipBackend().solve(model, SolveOptions(time_limit=1e-6, warm_start=solved.x))
+    assert kept.status is Status.FEASIBLE and kept.best_bound is None and kept.details["from_warm_start"]
+    assert kept.objective == pytest.approx(solved.objective, rel=1e-9) and "warm start is returned" in kept.message
+    assert model.max_violation(kept.x) <= 1e-6
+    broken = solved.x.copy()
+    broken[~model.binary] += 5.0  # off the dynamics: not a solution, so nothing is returned
+    refused = ScipBackend().solve(model, SolveOptions(time_limit=1e-6, warm_start=broken))
+    assert refused.status is Status.NO_SOLUTION and refused.x is None

@@ -96,7 +96,7 @@ class ScipBackend(Backend):
             self._add_cuts(scip, model, variables, epigraphs)
             self._build_clock.check("the build")
         except BuildStopped as stop:
-            return progress.end(self._build_stopped(stop, model, start, completion))
+            return progress.end(self._build_stopped(stop, model, start, completion, warm_start))
         finally:
             self._build_clock = UNLIMITED
         lazy = self._install_lazy_rows(scip, model, variables)
@@ -150,8 +150,14 @@ class ScipBackend(Backend):
         return complete_warm_start(model, x0, self, options)
 
     @staticmethod
-    def _build_stopped(stop: BuildStopped, model: MIQPModel, start: float, completion: str | None) -> BackendResult:
-        """``no_solution`` for a build stopped by the time limit or a signal: SCIP was not started."""
+    def _build_stopped(stop: BuildStopped, model: MIQPModel, start: float, completion: str | None,
+                       warm_start: np.ndarray | None = None) -> BackendResult:
+        """A build stopped by the time limit or a signal: SCIP was not started.
+
+        ``no_solution``, unless the warm start is complete and satisfies the
+        model: then it is the solution there is, returned ``feasible`` with no
+        bound (the planner verifies it like any other).
+        """
         size = f"{model.n_variables:,} variables, {model.n_rows:,} rows"
         if stop.reason == "time_limit":
             message = f"time limit reached while writing SCIP's model ({size}; stopped in {stop.where} " \
@@ -163,6 +169,12 @@ class ScipBackend(Backend):
                                    "build_seconds": round(stop.seconds, 6)}
         if completion is not None:
             details["warm_start_completion"] = completion
+        start_x = _feasible_start(model, warm_start)
+        if start_x is not None:
+            details["from_warm_start"] = True
+            return BackendResult(Status.FEASIBLE, x=start_x, objective=model.objective_value(start_x),
+                                 wall_seconds=time.perf_counter() - start, details=details,
+                                 message=f"{message}; the warm start is returned")
         return BackendResult(Status.NO_SOLUTION, wall_seconds=time.perf_counter() - start, message=message,
                              details=details)
 
@@ -408,6 +420,18 @@ class ScipBackend(Backend):
 
 START_FEASIBILITY = 1e-6
 """Largest violation of the model at which a complete warm start is given to SCIP as a solution."""
+
+
+def _feasible_start(model: MIQPModel, warm_start: np.ndarray | None) -> np.ndarray | None:
+    """The warm start with its binaries rounded when it is complete and satisfies the model; else None."""
+    if warm_start is None:
+        return None
+    x0 = np.asarray(warm_start, float)
+    if x0.shape != (model.n_variables,) or not np.all(np.isfinite(x0)):
+        return None
+    x0 = np.where(model.binary, np.round(x0), x0)
+    return x0 if model.max_violation(x0) <= START_FEASIBILITY else None
+
 
 SOLUTIONS_COMPARED = 10
 """SCIP's best solutions (by its own objective) among which the best by the model's objective is returned."""
