@@ -168,3 +168,34 @@ def test_a_skipped_exact_solve_reports_the_robot_cost_alone_as_a_proven_bound(
     data["best_bound"] = data["objective"] * 1.01  # a bound above the objective is not one
     path.write_text(json.dumps(data))
     assert not verify_file(scene, path).ok
+
+
+@pytest.mark.solver
+def test_an_exact_solve_that_ends_without_a_bound_keeps_the_robot_cost_alone_as_one(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    obstacle = ObstacleSpec(name="A", position=(1.0, 0.0), radius=0.3, s_max=1.0)
+    scene = random_scene(0, seed=0, width=3.0, height=2.0, horizon=7, tau=0.5, name="unbounded")
+    scene = dataclasses.replace(scene, obstacles=(obstacle,), robot=dataclasses.replace(
+        scene.robot, start=(0.0, 0.0), goal=(2.0, 0.0), bounds={"x": (-0.5, 2.5), "y": (-0.1, 0.1)}, u_max=1.0))
+
+    def no_bound(self, scene, solver, warm, start):  # type: ignore[no-untyped-def]
+        """The exact solve stopped at its limit with the start and no bound (RANDOM-100 at 20 s)."""
+        return dataclasses.replace(warm, status=Status.FEASIBLE, best_bound=None, mip_gap=None), []
+
+    monkeypatch.setattr(capped.CappedExact, "_capped_rounds", no_bound)
+    result = modcore.solve(scene, time_limit=SOLVER_TIME_LIMIT, slicing_options={"first_plan": "always"})
+    assert result.status is Status.FEASIBLE and result.verification["ok"], result.message
+    assert result.best_bound == pytest.approx(capped.free_path_cost(scene)) and result.bound_source == "free_path"
+    assert 0 < result.mip_gap < 1
+
+
+def test_a_solver_bound_above_the_robot_cost_alone_is_kept() -> None:
+    scene = crowded_scene()
+    free = capped.free_path_cost(scene)
+    plan = modcore.Result(scene=scene.name, status=Status.FEASIBLE, backend="scip", encoding="bigm", slicing={},
+                          tau=scene.tau, solve_seconds=1.0, objective=10 * free + 1.0, best_bound=2 * free,
+                          mip_gap=0.5, robot=np.zeros((scene.horizon, 2)))
+    kept = capped.with_path_bound(plan, scene, _dynamics(scene))
+    assert kept.best_bound == 2 * free and kept.bound_source == plan.bound_source
+    raised = capped.with_path_bound(dataclasses.replace(plan, best_bound=0.5 * free), scene, _dynamics(scene))
+    assert raised.best_bound == pytest.approx(free) and raised.bound_source == "free_path"

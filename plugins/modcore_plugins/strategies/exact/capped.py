@@ -163,6 +163,8 @@ class CappedExact(SlicingStrategy):
             exact, rounds = self._two_phase_rounds(scene, solver, warm, start)
         else:
             exact, rounds = self._capped_rounds(scene, solver, warm, start)
+        if warm.has_solution:  # the exact solve may end with no bound (RANDOM-100 at 20 s) or a weaker one
+            exact = with_path_bound(exact, scene, solver.robot_dynamics(scene))
         exact.slicing = {"warm_start": record, "rounds": rounds}
         exact.solve_seconds = time.perf_counter() - start
         return exact
