@@ -13,7 +13,9 @@ imports, reading the scene, building, solving, writing the answer):
   big M from the boxes, at most three of them 1, and the objective of the
   spec; it prints its objective, status and solver seconds as JSON;
 - ``modcore-cplex``: ``modcore solve SCENE --backend cplex --encoding bigm``;
-- ``modcore-scip``: ``modcore solve SCENE --backend scip --encoding bigm``.
+- ``modcore-scip``: ``modcore solve SCENE --backend scip --encoding bigm``;
+- ``modcore-scip-mod``: the same with ``profile = "mod"`` (SCIP's NLP heuristics off, issue 15 item 2) given
+  by a config file (``[backend_options] profile = "mod"``): the best open configuration measured on this scene.
 
 The three are run in turn, round after round (``--repeats`` rounds), so that
 a change of the machine's load falls on all of them; the table gives each
@@ -41,7 +43,8 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENE = ROOT / "examples" / "scenes" / "fig2.toml"
-CONFIGS = ("hand-cplex", "modcore-cplex", "modcore-scip")
+CONFIGS = ("hand-cplex", "modcore-cplex", "modcore-scip", "modcore-scip-mod")
+PROFILE_CONFIG = '[backend_options]\nprofile = "mod"\n'
 
 
 # ---- the hand transcription (no modcore: the paper's form in the cplex API) --------------------------------
@@ -195,10 +198,14 @@ def run_once(config: str, scene: Path, time_limit: float, threads: int | None) -
         if threads is not None:
             command += ["--threads", str(threads)]
     else:
-        backend = config.split("-", 1)[1]
-        out = Path(tempfile.gettempdir()) / f"native_backends_{os.getpid()}_{backend}.json"
+        backend, _, profile = config.split("-", 1)[1].partition("-")
+        out = Path(tempfile.gettempdir()) / f"native_backends_{os.getpid()}_{backend}{profile}.json"
         command = ["modcore", "solve", str(scene), "--backend", backend, "--encoding", "bigm",
                    "--time-limit", str(time_limit), "--json", str(out), "--quiet"]
+        if profile:
+            settings = scene.parent / f"profile_{profile}.toml"
+            settings.write_text(PROFILE_CONFIG)
+            command += ["--config", str(settings)]
         if threads is not None:
             command += ["--threads", str(threads)]
     start = time.perf_counter()
