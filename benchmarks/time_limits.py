@@ -193,8 +193,9 @@ def main() -> int:
     folder = Path(args.out)
     folder.mkdir(parents=True, exist_ok=True)
     load = os.getloadavg()
-    note = (f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {os.cpu_count()} cores shared with "
-            f"other jobs (load average {load[0]:.1f} at the start): the machine was loaded.")
+    busy = "the machine was loaded" if load[0] >= 1.0 else "the machine was otherwise idle"
+    note = (f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {os.cpu_count()} cores "
+            f"(load average {load[0]:.1f} at the start): {busy}.")
     limits: list[dict] = []
     signals: list[dict] = []
     with tempfile.TemporaryDirectory() as scratch:
