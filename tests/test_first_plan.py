@@ -199,3 +199,30 @@ def test_a_solver_bound_above_the_robot_cost_alone_is_kept() -> None:
     assert kept.best_bound == 2 * free and kept.bound_source == plan.bound_source
     raised = capped.with_path_bound(dataclasses.replace(plan, best_bound=0.5 * free), scene, _dynamics(scene))
     assert raised.best_bound == pytest.approx(free) and raised.bound_source == "free_path"
+
+
+@pytest.mark.solver
+def test_capped_falls_back_on_the_short_windows_when_its_uniform_pass_finds_nothing(
+        tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
+    from modcore.verify_file import verify_file
+    from modcore_plugins.strategies.sliced.uniform import UniformSlicing
+
+    scene = crowded_scene()
+    real_run = UniformSlicing.run
+
+    def nothing(self, scene, slices, solver):  # type: ignore[no-untyped-def]
+        """The uniform pass of ROBOT-74 at 5-20 s: no window finishes."""
+        found = real_run(self, scene, slices, solver)
+        return dataclasses.replace(found, status=Status.NO_SOLUTION, robot=None, controls=None, obstacles=None,
+                                   objective=None, J_r=None, J_o=None, best_bound=None, mip_gap=None)
+
+    monkeypatch.setattr(UniformSlicing, "run", nothing)
+    result = modcore.solve(scene, slicing="capped", time_limit=4.0)
+    record = result.slicing["warm_start"]
+    assert record["uniform_status"] == "no_solution" and record["fallback"] == "windows", record
+    assert record["fallback_status"] == "feasible" and record["fallback_windows"] >= 1
+    assert result.has_solution and result.verification["ok"] and modcore.verify(scene, result).ok, result.message
+    assert result.objective <= record["fallback_objective"] + 1e-6  # the exact phase starts from it, never worse
+    path = tmp_path / "result.json"
+    result.write_json(path)
+    assert verify_file(scene, path).ok

@@ -150,7 +150,8 @@ class CappedExact(SlicingStrategy):
             report_stage(solver, round=None, phase="exact solve (no incumbent)")
             exact = solver.solve_window(scene, time_limit=_remaining(solver.time_limit, start))
             rounds: list[dict[str, object]] = []
-        elif record.get("source") == "windows" and not _exact_phase_fits(scene, solver.time_limit, start):
+        elif "windows" in (record.get("source"), record.get("fallback")) \
+                and not _exact_phase_fits(scene, solver.time_limit, start):
             exact, rounds = warm, []
             left = _remaining(solver.time_limit, start)
             if not interrupt.requested():
@@ -196,6 +197,8 @@ class CappedExact(SlicingStrategy):
                 warm = uniform.run(scene, used, _WithEncoding(solver, None, None if share is None else share / 2))
             record.update(slices=used, uniform_status=warm.status.value, uniform_objective=warm.objective,
                           uniform_seconds=round(time.perf_counter() - start, 3))
+            if not warm.has_solution and not interrupt.requested():
+                warm = self._windows_fallback(scene, solver, start, record, warm)
         if source in ("cpsat", "both"):
             began = time.perf_counter()
             share = limit * self.options["cpsat_share"] if limit is not None else CPSAT_DEFAULT_SECONDS
@@ -209,6 +212,25 @@ class CappedExact(SlicingStrategy):
         assert warm is not None
         record.update(status=warm.status.value, objective=warm.objective, seconds=time.perf_counter() - start)
         return warm, record
+
+    def _windows_fallback(self, scene: Scene, solver: WindowSolver, start: float, record: dict[str, object],
+                          warm: Result) -> Result:
+        """The first plan's short windows when the uniform pass found nothing (ROBOT-74: no window of m = 2 or 4
+        finishes in 5-20 s), given ``window_share`` of the time left; ``warm`` when they find nothing either.
+
+        Recorded as ``fallback = "windows"``; the exact phase is then skipped, like after ``incumbent = windows``,
+        when the time left cannot start it.
+        """
+        left = _remaining(solver.time_limit, start)
+        if left is not None and left < 2 * MIN_WINDOW_SECONDS:
+            return warm
+        budget = None if left is None else left * self.options["window_share"]
+        report_stage(solver, round=None, phase="incumbent pass: short windows (uniform found none)")
+        plan, passed = first_plan_windows(scene, solver, budget, self.options["window"],
+                                          self.options["window_seconds"], self._window_encoding(solver))
+        record.update(fallback="windows", fallback_status=plan.status.value, fallback_objective=plan.objective,
+                      fallback_windows=len(passed.get("windows", [])))
+        return plan if plan.has_solution else warm
 
     def _two_phase_rounds(
         self, scene: Scene, solver: WindowSolver, incumbent: Result, start: float
