@@ -133,15 +133,20 @@ def test_a_failing_listener_stops_the_solve_with_its_own_error(tiny) -> None:  #
         planner.solve(tiny)
 
 
-def test_a_strategy_reports_its_rounds_and_phases(tiny) -> None:  # type: ignore[no-untyped-def]
-    planner = Planner(SolveConfig(backend="scripted_progress", slicing="capped", slices=2),
+@pytest.mark.parametrize("fallback", [True, False])
+def test_a_strategy_reports_its_rounds_and_phases(tiny, fallback: bool) -> None:  # type: ignore[no-untyped-def]
+    planner = Planner(SolveConfig(backend="scripted_progress", slicing="capped", slices=2,
+                                  slicing_options={"windows_fallback": fallback}),
                       registry_with(type("WarmScripted", (ScriptedBackend,), {
                           "name": "scripted_progress", "capabilities": Capabilities(warm_start=True, progress=True)})))
     seen: list[Progress] = []
     planner.solve(tiny, on_progress=seen.append)
     starts = [e for e in seen if e.kind == "window_start"]
     assert starts[0].message.startswith("incumbent pass: uniform m=2") and starts[0].window == 1
-    assert starts[-1].message.startswith("exact solve (no incumbent)")  # the pass found nothing
+    fell_back = [e for e in starts if e.message.startswith("first plan: steps ")]
+    assert bool(fell_back) == fallback  # the pass found nothing: the first plan's short windows are tried next
+    if not fallback:
+        assert starts[-1].message.startswith("exact solve (no incumbent)")
 
 
 # ---- the conformance rule -------------------------------------------------------------------------------------------

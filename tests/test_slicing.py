@@ -253,14 +253,15 @@ def test_warmstart_takes_its_incumbent_from_cpsat_and_proves_it(source: str) -> 
 
 
 def test_warmstart_solves_cold_when_the_uniform_pass_finds_nothing() -> None:
-    """No sliced incumbent (a window of m and of 2m slices timed out): the exact solve runs uncapped, cold."""
+    """No sliced incumbent (a window of m and of 2m slices timed out, no short-window fallback): the exact solve
+    runs uncapped, cold."""
     from modcore_plugins.strategies.exact.capped import CappedExact
 
     scene = go_around_scene()
     template = modcore.solve(scene, time_limit=60)
     script = [("no_solution", None), ("no_solution", None), ("optimal", template.objective)]
     solver = _ScriptedSolver(scene, template, script)
-    result = CappedExact().run(scene, 2, solver)
+    result = CappedExact(windows_fallback=False).run(scene, 2, solver)
     assert result.status is modcore.Status.OPTIMAL
     assert solver.calls[-1] == {"cap": None, "stop": None, "warm": None}
     assert result.slicing["warm_start"]["uniform_status"] == "no_solution" and result.slicing["rounds"] == []

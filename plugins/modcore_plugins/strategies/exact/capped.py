@@ -81,6 +81,8 @@ class CappedExact(SlicingStrategy):
                             help="where the first incumbent comes from: uniform, cpsat (the whole scene), "
                                  "both (the better) or windows (the fast first plan: short windows, each "
                                  "on the obstacles it can reach, re-sliced when one finds nothing)"),
+        "windows_fallback": Option(bool, True, help="when the uniform pass finds nothing, try the first plan's "
+                                                     "short windows before the exact solve goes cold"),
         "window": Option(int, 2, low=1, help="with incumbent = windows: transitions per window"),
         "window_seconds": Option(float, 2.0, above=0, help="with incumbent = windows: at most this many "
                                                             "seconds per window"),
@@ -197,7 +199,7 @@ class CappedExact(SlicingStrategy):
                 warm = uniform.run(scene, used, _WithEncoding(solver, None, None if share is None else share / 2))
             record.update(slices=used, uniform_status=warm.status.value, uniform_objective=warm.objective,
                           uniform_seconds=round(time.perf_counter() - start, 3))
-            if not warm.has_solution and not interrupt.requested():
+            if not warm.has_solution and self.options["windows_fallback"] and not interrupt.requested():
                 warm = self._windows_fallback(scene, solver, start, record, warm)
         if source in ("cpsat", "both"):
             began = time.perf_counter()
