@@ -627,6 +627,21 @@ class MIQPModel:
             worst = max(worst, float(np.max(np.abs(x[b] - np.round(x[b])))))
         return worst
 
+    def feasible_start(self, x: np.ndarray | None, tolerance: float = 1e-6) -> np.ndarray | None:
+        """``x`` with its binaries rounded when it is a complete solution of the model; None otherwise.
+
+        Complete: one finite value per variable; a solution: :meth:`max_violation`
+        at most ``tolerance`` once rounded.  Backends use it to tell a warm start
+        they may return as it is from one they can only hand on as a hint.
+        """
+        if x is None:
+            return None
+        values = np.asarray(x, float)
+        if values.shape != (self.n_variables,) or not np.all(np.isfinite(values)):
+            return None
+        values = np.where(self.binary, np.round(values), values)
+        return values if self.max_violation(values) <= tolerance else None
+
     def summary(self) -> dict[str, int]:
         """Counts: variables, binaries, rows, non-zeros of A and P."""
         return {

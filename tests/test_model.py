@@ -573,3 +573,17 @@ def test_a_start_state_outside_the_state_bounds_is_a_scene_error() -> None:
         _build(make_scene(robot=robot, obstacles=()))
     assert info.value.key == "robot.start_state"
     assert "vx = 2 lies outside the double_integrator state bounds [-1, 1]" in str(info.value)
+
+
+def test_feasible_start_rounds_binaries_and_refuses_what_is_not_a_complete_solution() -> None:
+    m = MIQPModel()
+    x = m.add_variables("x", 2, lower=0.0, upper=1.0)
+    b = m.add_variables("b", 1, binary=True)
+    m.add_rows("link", [(1.0, x[0]), (-1.0, b[0])], upper=0.0)  # x0 <= b
+    solution = m.feasible_start(np.array([0.5, 0.2, 0.9999999]))
+    assert solution is not None and solution[2] == 1.0 and solution[0] == 0.5
+    assert m.feasible_start(np.array([0.5, 0.2, 0.0])) is None  # x0 <= b broken
+    assert m.feasible_start(np.array([0.5, np.nan, 1.0])) is None  # partial: a hint, not a solution
+    assert m.feasible_start(np.array([0.5, 1.0])) is None and m.feasible_start(None) is None
+    assert m.feasible_start(np.array([0.5, 1.0 + 1e-3, 1.0])) is None
+    assert m.feasible_start(np.array([0.5, 1.0 + 1e-3, 1.0]), tolerance=1e-2) is not None

@@ -655,14 +655,8 @@ def _keep_start(model: MIQPModel, warm_start: np.ndarray | None, outcome: Backen
     worse than the start or nothing; the start itself is a solution of the
     model and is kept then.
     """
-    if warm_start is None:
-        return outcome
-    x0 = np.asarray(warm_start, float)
-    if x0.shape != (model.n_variables,) or not np.all(np.isfinite(x0)):
-        return outcome
-    x0 = x0.copy()
-    x0[model.binary] = np.round(x0[model.binary])
-    if model.max_violation(x0) > START_FEASIBILITY:
+    x0 = model.feasible_start(warm_start, START_FEASIBILITY)
+    if x0 is None:
         return outcome
     j0 = model.objective_value(x0)
     if outcome.x is not None and outcome.objective is not None and outcome.objective <= j0 + 1e-9 * max(1.0, abs(j0)):

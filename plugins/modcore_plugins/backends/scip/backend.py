@@ -169,7 +169,7 @@ class ScipBackend(Backend):
                                    "build_seconds": round(stop.seconds, 6)}
         if completion is not None:
             details["warm_start_completion"] = completion
-        start_x = _feasible_start(model, warm_start)
+        start_x = model.feasible_start(warm_start, START_FEASIBILITY)
         if start_x is not None:
             details["from_warm_start"] = True
             return BackendResult(Status.FEASIBLE, x=start_x, objective=model.objective_value(start_x),
@@ -318,8 +318,8 @@ class ScipBackend(Backend):
         if x0.shape != (model.n_variables,):
             raise ConfigError(f"backend 'scip': warm start has {x0.size} values, the model {model.n_variables}")
         values = np.where(model.binary, np.round(x0), x0)
-        complete = np.all(np.isfinite(values)) and model.max_violation(values) <= START_FEASIBILITY \
-            and self._try_complete_start(scip, model, variables, values, epigraphs or {})
+        solution = model.feasible_start(x0, START_FEASIBILITY)
+        complete = solution is not None and self._try_complete_start(scip, model, variables, solution, epigraphs or {})
         sol = scip.createPartialSol()
         for j in np.flatnonzero(np.isfinite(values)):
             scip.setSolVal(sol, variables[j], float(values[j]))
@@ -420,17 +420,6 @@ class ScipBackend(Backend):
 
 START_FEASIBILITY = 1e-6
 """Largest violation of the model at which a complete warm start is given to SCIP as a solution."""
-
-
-def _feasible_start(model: MIQPModel, warm_start: np.ndarray | None) -> np.ndarray | None:
-    """The warm start with its binaries rounded when it is complete and satisfies the model; else None."""
-    if warm_start is None:
-        return None
-    x0 = np.asarray(warm_start, float)
-    if x0.shape != (model.n_variables,) or not np.all(np.isfinite(x0)):
-        return None
-    x0 = np.where(model.binary, np.round(x0), x0)
-    return x0 if model.max_violation(x0) <= START_FEASIBILITY else None
 
 
 SOLUTIONS_COMPARED = 10
