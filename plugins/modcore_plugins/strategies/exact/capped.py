@@ -161,12 +161,11 @@ class CappedExact(SlicingStrategy):
                                  f"{exact_phase_seconds(scene):.1f} s to start (its model read twice, the start "
                                  f"completed); J >= {free_path_cost(scene):.6g}, the robot's cost alone")
             record["exact"] = "skipped: " + ("stopped by a signal" if interrupt.requested() else "not enough time left")
-            exact = with_path_bound(exact, scene, solver.robot_dynamics(scene))
         elif self.options["incumbent_encoding"]:
             exact, rounds = self._two_phase_rounds(scene, solver, warm, start)
         else:
             exact, rounds = self._capped_rounds(scene, solver, warm, start)
-        if warm.has_solution:  # the exact solve may end with no bound (RANDOM-100 at 20 s) or a weaker one
+        if warm.has_solution:  # skipped, or ended with no bound (RANDOM-100 at 20 s) or a weaker one
             exact = with_path_bound(exact, scene, solver.robot_dynamics(scene))
         exact.slicing = {"warm_start": record, "rounds": rounds}
         exact.solve_seconds = time.perf_counter() - start
