@@ -182,8 +182,7 @@ class CappedExact(SlicingStrategy):
         if source == "windows":
             budget = None if limit is None else limit * self.options["window_share"]
             report_stage(solver, round=None, phase="first plan: short windows")
-            warm, passed = first_plan_windows(scene, solver, budget, self.options["window"],
-                                              self.options["window_seconds"], self._window_encoding(solver))
+            warm, passed = self._short_windows(scene, solver, budget)
             record.update(passed)
         if source in ("uniform", "both"):
             share = None if limit is None else limit * self.options["warm_share"]
@@ -214,6 +213,11 @@ class CappedExact(SlicingStrategy):
         record.update(status=warm.status.value, objective=warm.objective, seconds=time.perf_counter() - start)
         return warm, record
 
+    def _short_windows(self, scene: Scene, solver: WindowSolver, budget: float | None) -> tuple[Result, dict[str, Any]]:
+        """The first plan's short windows (:func:`first_plan_windows`) with this strategy's window options."""
+        return first_plan_windows(scene, solver, budget, self.options["window"], self.options["window_seconds"],
+                                  self._window_encoding(solver))
+
     def _windows_fallback(self, scene: Scene, solver: WindowSolver, start: float, record: dict[str, object],
                           warm: Result) -> Result:
         """The first plan's short windows when the uniform pass found nothing (ROBOT-74: no window of m = 2 or 4
@@ -227,8 +231,7 @@ class CappedExact(SlicingStrategy):
             return warm
         budget = None if left is None else left * self.options["window_share"]
         report_stage(solver, round=None, phase="incumbent pass: short windows (uniform found none)")
-        plan, passed = first_plan_windows(scene, solver, budget, self.options["window"],
-                                          self.options["window_seconds"], self._window_encoding(solver))
+        plan, passed = self._short_windows(scene, solver, budget)
         record.update(fallback="windows", fallback_status=plan.status.value, fallback_objective=plan.objective,
                       fallback_windows=len(passed.get("windows", [])))
         return plan if plan.has_solution else warm
